@@ -1,0 +1,94 @@
+cmake_minimum_required(VERSION 3.21)
+project(miqd VERSION 0.1.0 LANGUAGES CXX
+        DESCRIPTION "Quality-diversity multi-agent reinforcement learning (MIQD and baselines)")
+
+option(MIQD_BUILD_TESTS      "Build the doctest unit tests"                 ${PROJECT_IS_TOP_LEVEL})
+option(MIQD_BUILD_EXAMPLES   "Build the example programs"                   ${PROJECT_IS_TOP_LEVEL})
+option(MIQD_BUILD_BENCHMARKS "Build the Google Benchmark programs"          OFF)
+option(MIQD_BUILD_DOCS       "Add the Doxygen 'docs' target"                ${PROJECT_IS_TOP_LEVEL})
+option(MIQD_WITH_MUJOCO      "Provide the miqd::mujoco target (MaMuJoCo tasks)" ON)
+option(MIQD_SANITIZE         "Build our own targets with AddressSanitizer + UBSan" OFF)
+option(MIQD_NATIVE           "Build examples and benchmarks with -march=native" ON)
+
+include(GNUInstallDirs)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(Threads REQUIRED)
+
+# The core library: headers only, C++20, Eigen and threads.
+add_library(miqd INTERFACE)
+add_library(miqd::miqd ALIAS miqd)
+target_compile_features(miqd INTERFACE cxx_std_20)
+target_include_directories(miqd INTERFACE
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(miqd INTERFACE Eigen3::Eigen Threads::Threads)
+set(miqd_export_targets miqd)
+
+# MuJoCo is only needed by include/miqd/env/mujoco/*; it lives behind its own target.
+if(MIQD_WITH_MUJOCO)
+  find_package(mujoco 2.2 REQUIRED)
+  add_library(miqd_mujoco INTERFACE)
+  add_library(miqd::mujoco ALIAS miqd_mujoco)
+  set_target_properties(miqd_mujoco PROPERTIES EXPORT_NAME mujoco)
+  target_link_libraries(miqd_mujoco INTERFACE miqd mujoco::mujoco)
+  target_compile_definitions(miqd_mujoco INTERFACE MIQD_HAS_MUJOCO=1)
+  list(APPEND miqd_export_targets miqd_mujoco)
+endif()
+
+# Flags for the project's own targets only; never propagated to consumers.
+add_library(miqd_dev_flags INTERFACE)
+target_compile_options(miqd_dev_flags INTERFACE -Wall -Wextra -Wpedantic -Werror)
+if(MIQD_SANITIZE)
+  target_compile_options(miqd_dev_flags INTERFACE
+    -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  target_link_options(miqd_dev_flags INTERFACE -fsanitize=address,undefined)
+endif()
+# Examples and benchmarks: full vector width on the machine they are built on.
+add_library(miqd_native_flags INTERFACE)
+if(MIQD_NATIVE)
+  target_compile_options(miqd_native_flags INTERFACE -march=native)
+endif()
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+if(MIQD_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(MIQD_BUILD_EXAMPLES)
+  add_subdirectory(examples)
+endif()
+if(MIQD_BUILD_BENCHMARKS)
+  add_subdirectory(benchmarks)
+endif()
+
+if(MIQD_BUILD_DOCS)
+  find_package(Doxygen)
+  if(DOXYGEN_FOUND)
+    add_custom_target(docs
+      COMMAND ${CMAKE_COMMAND} -E make_directory ${PROJECT_BINARY_DIR}/docs
+      COMMAND ${CMAKE_COMMAND} -E env MIQD_DOCS_OUT=${PROJECT_BINARY_DIR}/docs
+              ${DOXYGEN_EXECUTABLE} ${PROJECT_SOURCE_DIR}/Doxyfile
+      WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+      COMMENT "Doxygen: include/miqd and docs/pages (warnings are errors)"
+      VERBATIM)
+  endif()
+endif()
+
+# Install and export: find_package(miqd CONFIG REQUIRED) + miqd::miqd / miqd::mujoco.
+install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(TARGETS ${miqd_export_targets} EXPORT miqdTargets)
+install(EXPORT miqdTargets NAMESPACE miqd::
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/cmake/miqd)
+include(CMakePackageConfigHelpers)
+set(MIQD_EXPORTS_MUJOCO ${MIQD_WITH_MUJOCO})
+configure_package_config_file(cmake/miqdConfig.cmake.in
+  ${PROJECT_BINARY_DIR}/miqdConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_DATADIR}/cmake/miqd)
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/miqdConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion ARCH_INDEPENDENT)
+install(FILES ${PROJECT_BINARY_DIR}/miqdConfig.cmake
+              ${PROJECT_BINARY_DIR}/miqdConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/cmake/miqd)

@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# Installs the Debian packages miqd needs to build, test, document and benchmark.
+# Idempotent: installs only what is missing, and says what it installed.
+set -euo pipefail
+
+packages=(
+  cmake g++ make pkg-config
+  libeigen3-dev      # networks, archives (core dependency)
+  libmujoco-dev      # MaMuJoCo tasks (miqd::mujoco)
+  doctest-dev        # unit tests
+  libbenchmark-dev   # microbenchmarks
+  doxygen            # API documentation
+  libpng-dev         # examples: archive heatmaps and curves
+  nlohmann-json3-dev # examples: config files
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install-deps: all ${#packages[@]} packages already installed"
+  exit 0
+fi
+
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+echo "install-deps: installing ${missing[*]}"
+$SUDO apt-get update -qq
+DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+echo "install-deps: installed ${missing[*]}"

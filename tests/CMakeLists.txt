@@ -1,0 +1,44 @@
+# One doctest runner per family: tests/<family>/*.cpp -> test_<family>.
+# A family folder is picked up automatically, so adding a folder of tests needs no edit here.
+find_package(doctest REQUIRED)
+
+set(MIQD_TEST_ARGS "" CACHE STRING "Extra arguments passed to every doctest runner (e.g. -tse=slow)")
+separate_arguments(miqd_test_args UNIX_COMMAND "${MIQD_TEST_ARGS}")
+
+add_library(miqd_test_main OBJECT main.cpp)
+target_link_libraries(miqd_test_main PUBLIC miqd::miqd doctest::doctest miqd_dev_flags)
+target_include_directories(miqd_test_main PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+
+file(GLOB miqd_test_families LIST_DIRECTORIES true RELATIVE ${CMAKE_CURRENT_SOURCE_DIR}
+     ${CMAKE_CURRENT_SOURCE_DIR}/*)
+list(SORT miqd_test_families)
+foreach(family IN LISTS miqd_test_families)
+  if(NOT IS_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/${family}
+     OR family STREQUAL "support" OR family STREQUAL "consumer" OR family STREQUAL "conformance")
+    continue()
+  endif()
+  file(GLOB_RECURSE sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${family}/*.cpp)
+  if(NOT sources)
+    continue()
+  endif()
+  # The MuJoCo family needs the engine; it is skipped when miqd is built without it.
+  if(family STREQUAL "mujoco" AND NOT MIQD_WITH_MUJOCO)
+    continue()
+  endif()
+  add_executable(test_${family} ${sources})
+  target_link_libraries(test_${family} PRIVATE miqd_test_main)
+  if(family STREQUAL "mujoco" OR family STREQUAL "algorithm")
+    if(MIQD_WITH_MUJOCO)
+      target_link_libraries(test_${family} PRIVATE miqd::mujoco)
+    endif()
+  endif()
+  add_test(NAME ${family} COMMAND test_${family} ${miqd_test_args})
+endforeach()
+
+# A downstream project builds against an installed miqd via find_package.
+add_test(NAME consumer_install
+  COMMAND ${CMAKE_COMMAND}
+    -DMIQD_SOURCE_DIR=${PROJECT_SOURCE_DIR}
+    -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_work
+    -DMIQD_WITH_MUJOCO=${MIQD_WITH_MUJOCO}
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer.cmake)

@@ -1,0 +1,5 @@
+cmake_minimum_required(VERSION 3.21)
+project(miqd_consumer LANGUAGES CXX)
+find_package(miqd CONFIG REQUIRED)
+add_executable(consumer_app main.cpp)
+target_link_libraries(consumer_app PRIVATE miqd::miqd)
