@@ -198,22 +198,35 @@ TEST_CASE("ReplayBuffer: descriptor size 0 accepts an empty fd matrix") {
   CHECK(batch.fragment_descriptors.cols() == 5);
 }
 
-TEST_CASE("ReplayBuffer: ingests a transitions struct with vector rewards and dones") {
+TEST_CASE("ReplayBuffer: ingests a rollout's transitions (flat column-major arrays)") {
+  // The shape of env::Transitions, declared here so the test does not depend on a rollout.
   struct Tr {
-    MatrixX<float> states, observations, actions;
-    std::vector<float> rewards;
-    MatrixX<float> next_states, next_observations;
-    std::vector<float> dones;
-    MatrixX<float> features;
+    std::size_t steps = 0, state_size = 0, observation_size = 0, action_size = 0,
+                feature_size = 0;
+    std::vector<float> states, observations, actions, rewards, next_states,
+        next_observations, dones, features;
   };
   const Episode e = make_episode(4, 3, true);
-  Tr tr{e.s, e.o, e.u, {e.r(0, 0), e.r(0, 1), e.r(0, 2)}, e.s1, e.o1, {0.f, 0.f, 1.f}, e.phi};
+  auto flat = [](const MatrixX<float>& m) {
+    return std::vector<float>(m.data(), m.data() + m.size());
+  };
+  Tr tr{3, kLayout.state_size, kLayout.observation_size, kLayout.action_size,
+        kLayout.feature_size, flat(e.s), flat(e.o), flat(e.u), flat(e.r), flat(e.s1),
+        flat(e.o1), flat(e.done), flat(e.phi)};
   ReplayBuffer<> b(kLayout, 10);
   b.add_episode(tr, e.fd, e.desc);
   REQUIRE(b.size() == 3);
-  CHECK(b.rewards()(0, 1) == doctest::Approx(code(4, 1, 3, 0)));
-  CHECK(b.dones()(0, 2) == 1.0f);
-  CHECK(b.dones()(0, 1) == 0.0f);
+  for (int t = 0; t < 3; ++t) {
+    CHECK(origin(b, static_cast<std::size_t>(t)) == std::pair{4, t});
+    CHECK(b.observations()(1, t) == doctest::Approx(code(4, t, 1, 1)));
+    CHECK(b.next_states()(0, t) == doctest::Approx(code(4, t, 4, 0)));
+    CHECK(b.rewards()(0, t) == doctest::Approx(code(4, t, 3, 0)));
+    CHECK(b.features()(0, t) == doctest::Approx(code(4, t, 7, 0)));
+    CHECK(b.dones()(0, t) == (t == 2 ? 1.0f : 0.0f));
+  }
+  tr.next_observations.pop_back();
+  CHECK_THROWS_AS(b.add_episode(tr, e.fd, e.desc), miqd::DimensionError);
+  CHECK(b.size() == 3);
 }
 
 TEST_CASE("ReplayBuffer: save and load round trip, then identical behaviour") {

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <array>
+#include <concepts>
 #include <cstddef>
 #include <cstdint>
 #include <istream>
@@ -261,31 +262,55 @@ class ReplayBuffer {
   }
 
   /**
-   * @brief Appends one episode from a rollout's transitions (any type with the named
-   * matrix members `states, observations, actions, rewards, next_states,
-   * next_observations, dones, features`, one step per column, e.g. env::Transitions).
+   * @brief Appends one episode recorded by a rollout (env::Transitions).
+   *
+   * Accepts any type shaped like env::Transitions: sizes `steps, state_size,
+   * observation_size, action_size, feature_size` and contiguous float arrays `states,
+   * observations, actions, rewards, next_states, next_observations, dones, features`, each
+   * column-major with one step per column. The arrays are viewed in place, not copied twice.
    *
    * @tparam Tr the transitions type.
    * @param tr the episode's transitions.
-   * @param fragment_descriptors fd_t per step (fragment_descriptor_size x n).
-   * @param episode_descriptor the episode's descriptor.
+   * @param fragment_descriptors fd_t per step, fragment_descriptor_size x steps (empty when
+   *        that size is 0).
+   * @param episode_descriptor the episode's descriptor, episode_descriptor_size values.
+   * @throws DimensionError when a size disagrees with the layout or an array with its size.
    */
   template <class Tr>
     requires requires(const Tr& tr) {
-      tr.states;
-      tr.observations;
-      tr.actions;
-      tr.rewards;
-      tr.next_states;
-      tr.next_observations;
-      tr.dones;
-      tr.features;
+      { tr.steps } -> std::convertible_to<std::size_t>;
+      { tr.state_size } -> std::convertible_to<std::size_t>;
+      { tr.observation_size } -> std::convertible_to<std::size_t>;
+      { tr.action_size } -> std::convertible_to<std::size_t>;
+      { tr.feature_size } -> std::convertible_to<std::size_t>;
+      { tr.states.data() } -> std::convertible_to<const T*>;
+      { tr.observations.data() } -> std::convertible_to<const T*>;
+      { tr.actions.data() } -> std::convertible_to<const T*>;
+      { tr.rewards.data() } -> std::convertible_to<const T*>;
+      { tr.next_states.data() } -> std::convertible_to<const T*>;
+      { tr.next_observations.data() } -> std::convertible_to<const T*>;
+      { tr.dones.data() } -> std::convertible_to<const T*>;
+      { tr.features.data() } -> std::convertible_to<const T*>;
     }
   void add_episode(const Tr& tr, const Eigen::Ref<const MatrixX<T>>& fragment_descriptors,
                    const Eigen::Ref<const VectorX<T>>& episode_descriptor) {
-    add_episode(as_matrix(tr.states), as_matrix(tr.observations), as_matrix(tr.actions),
-                as_matrix(tr.rewards), as_matrix(tr.next_states),
-                as_matrix(tr.next_observations), as_matrix(tr.dones), as_matrix(tr.features),
+    const std::size_t n = tr.steps;
+    auto view_of = [n](const auto& a, std::size_t rows, const char* what) {
+      if (static_cast<std::size_t>(a.size()) != rows * n) {
+        throw DimensionError(std::string("ReplayBuffer::add_episode: transitions.") + what +
+                             " holds " + std::to_string(a.size()) + " values, expected " +
+                             std::to_string(rows) + " x " + std::to_string(n));
+      }
+      return ConstMatrixMap<T>(a.data(), static_cast<Eigen::Index>(rows),
+                               static_cast<Eigen::Index>(n));
+    };
+    add_episode(view_of(tr.states, tr.state_size, "states"),
+                view_of(tr.observations, tr.observation_size, "observations"),
+                view_of(tr.actions, tr.action_size, "actions"),
+                view_of(tr.rewards, 1, "rewards"),
+                view_of(tr.next_states, tr.state_size, "next_states"),
+                view_of(tr.next_observations, tr.observation_size, "next_observations"),
+                view_of(tr.dones, 1, "dones"), view_of(tr.features, tr.feature_size, "features"),
                 fragment_descriptors, episode_descriptor);
   }
 
@@ -458,18 +483,6 @@ class ReplayBuffer {
         dst[f]->col(static_cast<Eigen::Index>(j)) =
             storage_[f].col(static_cast<Eigen::Index>(out.slots[j]));
       }
-    }
-  }
-
-  // Eigen objects pass through (bound to the Ref parameters by the caller); a contiguous
-  // range such as std::vector<T> becomes a 1 x n map. Never returns an Eigen::Ref by value:
-  // a Ref that had to copy its argument would dangle once copied.
-  template <class M>
-  static decltype(auto) as_matrix(const M& m) {
-    if constexpr (requires { m.data(); m.size(); } && !requires { m.rows(); }) {
-      return ConstMatrixMap<T>(m.data(), 1, static_cast<Eigen::Index>(m.size()));
-    } else {
-      return (m);
     }
   }
 
