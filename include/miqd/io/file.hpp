@@ -1,0 +1,178 @@
+/**
+ * @file
+ * @brief Whole-file reads and crash-safe (atomic) whole-file writes.
+ *
+ * write_file_atomic() is what checkpoints, CSV truncation and pictures use so that a
+ * reader, or a run resumed after a crash or power loss, never sees a half-written file:
+ * the new content goes to a temporary file in the same folder, which is flushed to disk
+ * (fsync) and then renamed over the target. POSIX rename() replaces the target atomically,
+ * so at every instant the path names either the complete old file or the complete new one.
+ * Finally the folder itself is fsync'ed so that the rename survives a power loss.
+ *
+ * With `keep_previous`, the old file stays reachable as `<path>.prev`: it is hard-linked to
+ * that name before the rename (falling back to a rename where the file system has no hard
+ * links), so a corrupt or unwanted latest file can be rolled back by hand.
+ */
+#pragma once
+
+#include <miqd/core/error.hpp>
+
+#include <cerrno>
+#include <cstddef>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <span>
+#include <string>
+#include <vector>
+
+#if defined(__unix__) || defined(__APPLE__)
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+/// @brief 1 where POSIX file calls (fsync, link, rename) are available, else 0.
+#define MIQD_IO_POSIX 1
+#else
+/// @brief 1 where POSIX file calls (fsync, link, rename) are available, else 0.
+#define MIQD_IO_POSIX 0
+#endif
+
+namespace miqd::io {
+
+/// @brief An operating-system failure while reading or writing a file (the message names the
+/// file, the operation and the system's reason).
+class IoError : public miqd::Error {
+ public:
+  /// @param what the message, naming the file, the operation and the reason.
+  explicit IoError(const std::string& what) : miqd::Error(what) {}
+};
+
+namespace detail {
+
+inline std::string errno_text(int err) { return std::strerror(err); }
+
+#if MIQD_IO_POSIX
+/// fsync on a folder so that a rename in it is durable; best effort (some file systems
+/// refuse to open folders for this and that is not an error of the write itself).
+inline void fsync_dir(const std::filesystem::path& dir) {
+  const std::string d = dir.empty() ? std::string(".") : dir.string();
+  const int fd = ::open(d.c_str(), O_RDONLY | O_DIRECTORY);
+  if (fd < 0) return;
+  (void)::fsync(fd);
+  (void)::close(fd);
+}
+#endif
+
+}  // namespace detail
+
+/**
+ * @brief Reads a whole file into memory.
+ * @param path  the file.
+ * @return its bytes.
+ * @throws miqd::io::IoError when the file cannot be opened or read.
+ */
+inline std::vector<std::uint8_t> read_file(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IoError("cannot open '" + path.string() + "' for reading: " + detail::errno_text(errno));
+  in.seekg(0, std::ios::end);
+  const std::streamoff size = in.tellg();
+  if (size < 0) throw IoError("cannot determine the size of '" + path.string() + "'");
+  in.seekg(0, std::ios::beg);
+  std::vector<std::uint8_t> bytes(static_cast<std::size_t>(size));
+  if (size > 0 && !in.read(reinterpret_cast<char*>(bytes.data()), size))
+    throw IoError("cannot read '" + path.string() + "': " + detail::errno_text(errno));
+  return bytes;
+}
+
+/**
+ * @brief Replaces a file's content atomically and durably (see the file comment).
+ *
+ * @code{.cpp}
+ * miqd::io::write_file_atomic("out/checkpoint.bin", bytes, true);  // old one -> .prev
+ * @endcode
+ *
+ * @param path           the target file; its folder must exist.
+ * @param bytes          the complete new content.
+ * @param keep_previous  keep the file being replaced as `<path>.prev` (replacing an older
+ *                       `.prev`); nothing happens to `.prev` when `path` does not exist yet.
+ * @throws miqd::io::IoError when any step fails; the target is then left untouched and the
+ *         temporary file is removed.
+ */
+inline void write_file_atomic(const std::filesystem::path& path, std::span<const std::uint8_t> bytes,
+                              bool keep_previous = false) {
+  namespace fs = std::filesystem;
+  const fs::path dir = path.parent_path();
+  const fs::path tmp = fs::path(path.string() + ".tmp");
+  const fs::path prev = fs::path(path.string() + ".prev");
+#if MIQD_IO_POSIX
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  if (fd < 0) throw IoError("cannot create '" + tmp.string() + "': " + detail::errno_text(errno));
+  auto fail = [&](const std::string& what, int err) {
+    (void)::close(fd);
+    (void)::unlink(tmp.c_str());
+    throw IoError(what + " '" + tmp.string() + "': " + detail::errno_text(err));
+  };
+  std::size_t done = 0;
+  while (done < bytes.size()) {
+    const ::ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      fail("cannot write", errno);
+    }
+    done += static_cast<std::size_t>(n);
+  }
+  if (::fsync(fd) != 0) fail("cannot fsync", errno);
+  if (::close(fd) != 0) {
+    const int err = errno;
+    (void)::unlink(tmp.c_str());
+    throw IoError("cannot close '" + tmp.string() + "': " + detail::errno_text(err));
+  }
+  if (keep_previous) {
+    struct stat st {};
+    if (::stat(path.c_str(), &st) == 0) {
+      (void)::unlink(prev.c_str());
+      // A hard link keeps `path` valid until the final rename; only where links are not
+      // supported is the old file moved, leaving a short window with no file at `path`.
+      if (::link(path.c_str(), prev.c_str()) != 0 && ::rename(path.c_str(), prev.c_str()) != 0) {
+        const int err = errno;
+        (void)::unlink(tmp.c_str());
+        throw IoError("cannot keep '" + path.string() + "' as '" + prev.string() + "': " + detail::errno_text(err));
+      }
+    }
+  }
+  if (::rename(tmp.c_str(), path.c_str()) != 0) {
+    const int err = errno;
+    (void)::unlink(tmp.c_str());
+    throw IoError("cannot rename '" + tmp.string() + "' to '" + path.string() + "': " + detail::errno_text(err));
+  }
+  detail::fsync_dir(dir);
+#else
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw IoError("cannot create '" + tmp.string() + "'");
+    out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+    out.flush();
+    if (!out) {
+      out.close();
+      std::error_code ec;
+      fs::remove(tmp, ec);
+      throw IoError("cannot write '" + tmp.string() + "'");
+    }
+  }
+  std::error_code ec;
+  if (keep_previous && fs::exists(path)) {
+    fs::copy_file(path, prev, fs::copy_options::overwrite_existing, ec);
+    if (ec) throw IoError("cannot keep '" + path.string() + "' as '" + prev.string() + "': " + ec.message());
+  }
+  fs::rename(tmp, path, ec);
+  if (ec) {
+    std::error_code ignored;
+    fs::remove(tmp, ignored);
+    throw IoError("cannot rename '" + tmp.string() + "' to '" + path.string() + "': " + ec.message());
+  }
+#endif
+}
+
+}  // namespace miqd::io
