@@ -1,0 +1,215 @@
+#include <doctest/doctest.h>
+
+#include <miqd/io/binary.hpp>
+#include <miqd/io/checkpoint.hpp>
+#include <miqd/io/file.hpp>
+
+#include <cmath>
+#include <cstdint>
+#include <filesystem>
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+/// A fresh, empty folder per test case.
+fs::path scratch(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("miqd_test_io_" + name);
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+miqd::io::Checkpoint sample(std::uint64_t iteration) {
+  miqd::io::BinaryWriter w;
+  w.put(iteration);
+  w.put(-0.1);
+  w.put_string("halfcheetah-2x3");
+  miqd::io::Checkpoint ck;
+  ck.set("loop", w.take());
+  ck.set("archive", std::vector<std::uint8_t>(1000, static_cast<std::uint8_t>(iteration)));
+  ck.set("empty", {});
+  return ck;
+}
+
+enum class Mode : std::int16_t { a = -3, b = 9 };
+
+}  // namespace
+
+TEST_CASE("binary: round trip of scalars, vectors, strings, enums; exact little-endian bytes") {
+  miqd::io::BinaryWriter w;
+  w.put<std::uint32_t>(0x01020304U);
+  w.put(true);
+  w.put(Mode::a);
+  w.put(std::numeric_limits<double>::denorm_min());
+  w.put(-0.0f);
+  w.put_vector(std::vector<double>{1.0 / 3.0, std::numeric_limits<double>::infinity(), 1e300});
+  w.put_string("");
+  w.put_string("rng");
+  const auto bytes = w.bytes();
+  CHECK(bytes[0] == 0x04);  // least significant byte first
+  CHECK(bytes[3] == 0x01);
+  CHECK(bytes[4] == 1);
+  miqd::io::BinaryReader r(bytes);
+  CHECK(r.get<std::uint32_t>() == 0x01020304U);
+  CHECK(r.get<bool>());
+  CHECK(r.get<Mode>() == Mode::a);
+  CHECK(r.get<double>() == std::numeric_limits<double>::denorm_min());
+  const float z = r.get<float>();
+  CHECK(z == 0.0f);
+  CHECK(std::signbit(z));
+  const auto v = r.get_vector<double>();
+  REQUIRE(v.size() == 3);
+  CHECK(v[0] == 1.0 / 3.0);
+  CHECK(std::isinf(v[1]));
+  CHECK(v[2] == 1e300);
+  CHECK(r.get_string().empty());
+  CHECK(r.get_string() == "rng");
+  CHECK(r.at_end());
+  CHECK_NOTHROW(r.expect_end());
+}
+
+TEST_CASE("binary: reader bounds checks raise FormatError naming the payload and the defect") {
+  miqd::io::BinaryWriter w;
+  w.put<std::uint16_t>(5);
+  const auto two = w.bytes();
+  {
+    miqd::io::BinaryReader r(two, "section 'rng'");
+    CHECK_THROWS_WITH_AS(r.get<std::uint32_t>(), doctest::Contains("section 'rng': truncated"), miqd::FormatError);
+    CHECK(r.position() == 0);  // a failed read consumes nothing
+    CHECK(r.get<std::uint16_t>() == 5);
+    CHECK_THROWS_AS(r.get<std::uint8_t>(), miqd::FormatError);
+  }
+  {
+    // A count far larger than the payload: refused before allocating.
+    miqd::io::BinaryWriter h;
+    h.put<std::uint64_t>(std::uint64_t{1} << 60);
+    h.put<double>(1.0);
+    const auto b = h.bytes();
+    miqd::io::BinaryReader r(b);
+    CHECK_THROWS_WITH_AS(r.get_vector<double>(), doctest::Contains("truncated"), miqd::FormatError);
+    miqd::io::BinaryReader s(b);
+    CHECK_THROWS_AS(s.get_string(), miqd::FormatError);
+  }
+  {
+    miqd::io::BinaryWriter h;
+    h.put_vector(std::vector<float>{1, 2, 3});
+    const auto b = h.bytes();
+    std::vector<float> out(4);
+    miqd::io::BinaryReader r(b);
+    CHECK_THROWS_WITH_AS(r.get_vector_into(std::span<float>(out)), doctest::Contains("expected 4 elements"),
+                         miqd::FormatError);
+    miqd::io::BinaryReader ok(b);
+    out.resize(3);
+    ok.get_vector_into(std::span<float>(out));
+    CHECK(out == std::vector<float>{1, 2, 3});
+  }
+  {
+    const std::vector<std::uint8_t> b = {2, 7};
+    miqd::io::BinaryReader r(b);
+    CHECK_THROWS_WITH_AS(r.get<bool>(), doctest::Contains("not 0 or 1"), miqd::FormatError);
+    miqd::io::BinaryReader t(b);
+    (void)t.get<std::uint8_t>();
+    CHECK_THROWS_WITH_AS(t.expect_end(), doctest::Contains("1 unexpected trailing bytes"), miqd::FormatError);
+  }
+}
+
+TEST_CASE("checkpoint: encode/decode round trip and section access") {
+  const auto ck = sample(42);
+  const auto bytes = miqd::io::encode_checkpoint(ck);
+  // Size from the documented layout: 24 header + sections + 4 CRC.
+  CHECK(bytes.size() == 24 + (2 + 4 + 8 + 8 + 8 + 8 + 15) + (2 + 7 + 8 + 1000) + (2 + 5 + 8) + 4);
+  CHECK(std::string(bytes.begin(), bytes.begin() + 8) == "MIQDCKPT");
+  const auto back = miqd::io::decode_checkpoint(bytes);
+  CHECK(back == ck);
+  auto r = back.reader("loop");
+  CHECK(r.get<std::uint64_t>() == 42);
+  CHECK(r.get<double>() == -0.1);
+  CHECK(r.get_string() == "halfcheetah-2x3");
+  CHECK(back.get("empty").empty());
+  CHECK_THROWS_WITH_AS((void)back.get("critic"), doctest::Contains("no section 'critic' (sections: loop, archive, empty)"),
+                       miqd::FormatError);
+  CHECK_THROWS_AS(miqd::io::Checkpoint().set("", {}), miqd::ConfigError);
+  miqd::io::Checkpoint empty;
+  CHECK(miqd::io::decode_checkpoint(miqd::io::encode_checkpoint(empty)) == empty);
+}
+
+TEST_CASE("checkpoint: damaged data is rejected with a message naming the defect") {
+  const auto good = miqd::io::encode_checkpoint(sample(7));
+  SUBCASE("truncated") {
+    for (const std::size_t keep : {std::size_t{0}, std::size_t{5}, std::size_t{20}, good.size() / 2, good.size() - 1}) {
+      const std::vector<std::uint8_t> cut(good.begin(), good.begin() + static_cast<std::ptrdiff_t>(keep));
+      CHECK_THROWS_WITH_AS(miqd::io::decode_checkpoint(cut, "ck.bin"), doctest::Contains("ck.bin: truncated"),
+                           miqd::FormatError);
+    }
+  }
+  SUBCASE("flipped byte in a payload") {
+    auto bad = good;
+    bad[600] ^= 0x10;
+    CHECK_THROWS_WITH_AS(miqd::io::decode_checkpoint(bad), doctest::Contains("checksum mismatch"), miqd::FormatError);
+  }
+  SUBCASE("flipped byte in the checksum itself") {
+    auto bad = good;
+    bad[bad.size() - 2] ^= 0x01;
+    CHECK_THROWS_WITH_AS(miqd::io::decode_checkpoint(bad), doctest::Contains("checksum mismatch"), miqd::FormatError);
+  }
+  SUBCASE("bad magic") {
+    auto bad = good;
+    bad[0] = 'X';
+    CHECK_THROWS_WITH_AS(miqd::io::decode_checkpoint(bad), doctest::Contains("bad magic"), miqd::FormatError);
+    const std::vector<std::uint8_t> png = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n', 0, 0};
+    CHECK_THROWS_WITH_AS(miqd::io::decode_checkpoint(png), doctest::Contains("bad magic"), miqd::FormatError);
+  }
+  SUBCASE("unknown version") {
+    auto bad = good;
+    bad[8] = 2;
+    CHECK_THROWS_WITH_AS(miqd::io::decode_checkpoint(bad), doctest::Contains("unknown format version 2"),
+                         miqd::FormatError);
+  }
+  SUBCASE("trailing data") {
+    auto bad = good;
+    bad.push_back(0);
+    CHECK_THROWS_WITH_AS(miqd::io::decode_checkpoint(bad), doctest::Contains("size mismatch"), miqd::FormatError);
+  }
+}
+
+TEST_CASE("checkpoint: atomic replace keeps the previous file, failures overwrite nothing") {
+  const fs::path dir = scratch("checkpoint");
+  const fs::path path = dir / "checkpoint.bin";
+  const fs::path prev = dir / "checkpoint.bin.prev";
+  miqd::io::write_checkpoint(path, sample(1));
+  CHECK(fs::exists(path));
+  CHECK_FALSE(fs::exists(prev));
+  miqd::io::write_checkpoint(path, sample(2));
+  CHECK(miqd::io::read_checkpoint(path) == sample(2));
+  CHECK(miqd::io::read_checkpoint(prev) == sample(1));
+  miqd::io::write_checkpoint(path, sample(3));
+  CHECK(miqd::io::read_checkpoint(path) == sample(3));
+  CHECK(miqd::io::read_checkpoint(prev) == sample(2));
+  CHECK_FALSE(fs::exists(dir / "checkpoint.bin.tmp"));  // no leftovers
+
+  // The error names the file.
+  const auto damaged = dir / "damaged.bin";
+  auto bytes = miqd::io::read_file(path);
+  bytes.resize(bytes.size() - 3);
+  miqd::io::write_file_atomic(damaged, bytes);
+  CHECK_THROWS_WITH_AS(miqd::io::read_checkpoint(damaged), doctest::Contains("damaged.bin: truncated"),
+                       miqd::FormatError);
+
+  // A damaged newest file falls back to .prev; reading never rewrites either file.
+  miqd::io::write_file_atomic(path, bytes);
+  const auto latest = miqd::io::read_latest_checkpoint(path);
+  CHECK(latest.source == prev);
+  CHECK(latest.checkpoint == sample(2));
+  CHECK(latest.fallback_reason.find("truncated") != std::string::npos);
+  CHECK(miqd::io::read_file(path) == bytes);
+
+  // Writing into a folder that does not exist fails and creates nothing.
+  CHECK_THROWS_AS(miqd::io::write_checkpoint(dir / "missing" / "ck.bin", sample(4)), miqd::io::IoError);
+  CHECK_FALSE(fs::exists(dir / "missing"));
+  CHECK_THROWS_AS(miqd::io::read_checkpoint(dir / "nothing.bin"), miqd::io::IoError);
+  fs::remove_all(dir);
+}
