@@ -1,0 +1,527 @@
+/**
+ * @file
+ * @brief miqd::archive::BasicArchive, the structure-of-arrays elite store shared by the grid
+ * and CVT archives.
+ */
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+#include <istream>
+#include <limits>
+#include <ostream>
+#include <ranges>
+#include <span>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <miqd/archive/concepts.hpp>
+#include <miqd/archive/detail/binary_io.hpp>
+#include <miqd/archive/insert_status.hpp>
+#include <miqd/core/error.hpp>
+#include <miqd/core/rng.hpp>
+
+namespace miqd::archive {
+
+/**
+ * @brief A read-only view of one elite: its cell, fitness, descriptor and solution.
+ *
+ * The spans point into the archive and stay valid until the next add(), clear() or load().
+ */
+struct EliteView {
+  std::size_t cell = 0;                 ///< cell index in [0, capacity())
+  double fitness = 0.0;                 ///< the elite's fitness
+  std::span<const float> descriptor;    ///< the elite's own (unclipped) descriptor
+  std::span<const float> solution;      ///< the elite's flat solution vector
+};
+
+/**
+ * @brief How many candidates of one add() call were added, improved or rejected.
+ */
+struct InsertCounts {
+  std::size_t added = 0;     ///< entered an empty cell
+  std::size_t improved = 0;  ///< replaced a worse occupant
+  std::size_t rejected = 0;  ///< did not enter
+};
+
+/**
+ * @brief A MAP-Elites archive over a tessellation of the descriptor space: at most one elite
+ * per cell, stored as structure of arrays.
+ *
+ * @tparam T an archive::Tessellation (archive::GridTessellation or archive::CvtTessellation);
+ *           it maps a descriptor to its cell and is the only part in which the grid and CVT
+ *           archives differ. Users normally name the aliases archive::Grid and archive::Cvt.
+ *
+ * @code{.cpp}
+ * miqd::archive::Grid archive(miqd::archive::GridParams{.cells_per_dim = {32, 32}}, 1500);
+ * auto status = archive.add(solutions, fitness, descriptors);   // batch, paper eq. 4
+ * auto parents = archive.sample(rng, 2);                        // uniform over elites
+ * std::span<const float> team = archive.solution(parents[0]);
+ * @endcode
+ *
+ * **Storage.** Fitness (double), descriptor (float, descriptor_size() per cell) and solution
+ * (float, solution_size() per cell) of every cell live in three arrays allocated once at
+ * construction (capacity() x size), beside an occupancy mask and the list of occupied cells
+ * in the order they were first filled. There is no per-cell heap object, an insertion copies
+ * the winning solution once, and sampling a uniform elite is O(1).
+ *
+ * **Insertion (paper eq. 4).** A candidate enters its cell if the cell is empty or if its
+ * fitness is strictly greater than the occupant's. Within one batch the candidates of a cell
+ * compete first: the highest fitness wins, and among equal fitnesses the earliest candidate
+ * of the batch wins, so the result does not depend on anything but the batch order; a tie
+ * with the occupant keeps the occupant. Only the winner's solution is copied. Descriptors
+ * outside the bounds belong to the nearest edge cell (the tessellation clips them); the elite
+ * keeps its own unclipped descriptor. Solutions are copied as given and are not checked for
+ * NaN (that would double the memory traffic); a non-finite fitness or descriptor is an error.
+ *
+ * **Threads.** add(), clear() and load() modify the archive; const members may be called
+ * concurrently from several threads (they use no shared scratch space).
+ *
+ * @see archive::Archive, archive::Grid, archive::Cvt, archive::metrics()
+ */
+template <Tessellation T>
+class BasicArchive {
+ public:
+  /// The tessellation that maps descriptors to cells.
+  using tessellation_type = T;
+  /// The parameters the tessellation is built from.
+  using params_type = typename T::params_type;
+
+  /// Version of the binary file layout written by write().
+  static constexpr std::uint32_t format_version = 1;
+
+  /**
+   * @brief An empty archive over the tessellation built from `params`.
+   * @param params tessellation parameters (see archive::GridParams, archive::CvtParams).
+   * @param solution_size floats per solution (a whole team's parameters); must be >= 1.
+   * @throws miqd::ConfigError on invalid parameters.
+   */
+  BasicArchive(const params_type& params, std::size_t solution_size)
+      : BasicArchive(T(params), solution_size) {}
+
+  /**
+   * @brief An empty archive over an existing tessellation.
+   * @param tessellation the cells; copied into the archive.
+   * @param solution_size floats per solution; must be >= 1.
+   * @throws miqd::ConfigError when solution_size is 0.
+   */
+  BasicArchive(T tessellation, std::size_t solution_size)
+      : tess_(std::move(tessellation)), solution_size_(solution_size) {
+    if (solution_size_ == 0) throw ConfigError("archive: solution_size must be at least 1");
+    const std::size_t n = tess_.num_cells();
+    dims_ = tess_.dims();
+    fitness_.assign(n, -std::numeric_limits<double>::infinity());
+    descriptors_.assign(n * dims_, 0.0f);
+    solutions_.assign(n * solution_size_, 0.0f);
+    mask_.assign(n, 0);
+    occupied_.reserve(n);
+    winner_.assign(n, kNoWinner);
+    touched_.reserve(n);
+  }
+
+  /// Number of cells.
+  [[nodiscard]] std::size_t capacity() const noexcept { return fitness_.size(); }
+  /// Number of occupied cells.
+  [[nodiscard]] std::size_t size() const noexcept { return occupied_.size(); }
+  /// True when no cell is occupied.
+  [[nodiscard]] bool empty() const noexcept { return occupied_.empty(); }
+  /// Dimension of the descriptor space.
+  [[nodiscard]] std::size_t descriptor_size() const noexcept { return dims_; }
+  /// Floats per solution.
+  [[nodiscard]] std::size_t solution_size() const noexcept { return solution_size_; }
+  /// The tessellation (grid shape or CVT centroids).
+  [[nodiscard]] const T& tessellation() const noexcept { return tess_; }
+
+  /**
+   * @brief The cell of a descriptor; descriptors outside the bounds go to the edge cell.
+   * @param descriptor descriptor_size() finite values.
+   * @throws miqd::DimensionError on a wrong size, miqd::NumericError on a non-finite value.
+   */
+  [[nodiscard]] std::size_t cell_of(std::span<const float> descriptor) const {
+    detail_check("archive cell_of: descriptor", descriptor.size(), dims_);
+    for (std::size_t k = 0; k < dims_; ++k) {
+      if (!std::isfinite(descriptor[k])) {
+        throw NumericError("archive cell_of: descriptor component " + std::to_string(k) +
+                           " is not finite");
+      }
+    }
+    return tess_.cell_of(descriptor);
+  }
+
+  /// True when cell `cell` holds an elite. @param cell index in [0, capacity()).
+  [[nodiscard]] bool occupied(std::size_t cell) const {
+    check_cell(cell);
+    return mask_[cell] != 0;
+  }
+
+  /// Fitness of the elite in `cell`; -infinity when the cell is empty. @param cell index.
+  [[nodiscard]] double fitness(std::size_t cell) const {
+    check_cell(cell);
+    return fitness_[cell];
+  }
+
+  /// The descriptor of the elite in `cell` (meaningless when empty). @param cell index.
+  [[nodiscard]] std::span<const float> descriptor(std::size_t cell) const {
+    check_cell(cell);
+    return {descriptors_.data() + cell * dims_, dims_};
+  }
+
+  /// The solution of the elite in `cell` (meaningless when empty). @param cell index.
+  [[nodiscard]] std::span<const float> solution(std::size_t cell) const {
+    check_cell(cell);
+    return {solutions_.data() + cell * solution_size_, solution_size_};
+  }
+
+  /// The elite in `cell` as one view. @param cell index of an occupied cell.
+  [[nodiscard]] EliteView elite(std::size_t cell) const {
+    check_cell(cell);
+    return {cell, fitness_[cell], {descriptors_.data() + cell * dims_, dims_},
+            {solutions_.data() + cell * solution_size_, solution_size_}};
+  }
+
+  /// The occupied cells, in the order in which they were first filled.
+  [[nodiscard]] std::span<const std::size_t> occupied_cells() const noexcept {
+    return occupied_;
+  }
+
+  /**
+   * @brief All elites as a range of archive::EliteView, in occupied_cells() order.
+   *
+   * @code{.cpp}
+   * for (const auto& e : archive.elites()) total += e.fitness;
+   * @endcode
+   */
+  [[nodiscard]] auto elites() const {
+    return std::views::transform(std::span<const std::size_t>(occupied_),
+                                 [this](std::size_t c) { return elite(c); });
+  }
+
+  /**
+   * @brief Offers a batch of candidates (paper eq. 4) and reports what happened to each.
+   *
+   * @param solutions batch x solution_size() floats, each candidate's solution contiguous.
+   * @param fitness one finite fitness per candidate; its size is the batch size.
+   * @param descriptors batch x descriptor_size() floats, each descriptor contiguous.
+   * @return one archive::InsertStatus per candidate, in batch order.
+   * @throws miqd::DimensionError on inconsistent sizes, miqd::NumericError (naming the
+   *         candidate) on a non-finite fitness or descriptor; in both cases before anything
+   *         is modified.
+   */
+  std::vector<InsertStatus> add(std::span<const float> solutions, std::span<const double> fitness,
+                                std::span<const float> descriptors) {
+    std::vector<InsertStatus> status(fitness.size());
+    add(solutions, fitness, descriptors, status);
+    return status;
+  }
+
+  /**
+   * @brief As add() above, writing the statuses into `status` (no allocation).
+   * @param solutions batch x solution_size() floats.
+   * @param fitness batch finite values.
+   * @param descriptors batch x descriptor_size() floats.
+   * @param status batch entries, overwritten.
+   * @return the counts of each outcome.
+   */
+  InsertCounts add(std::span<const float> solutions, std::span<const double> fitness,
+                   std::span<const float> descriptors, std::span<InsertStatus> status);
+
+  /**
+   * @brief Draws `n` occupied cells uniformly, with replacement (uniform parent selection).
+   * @param rng the random stream.
+   * @param n number of draws.
+   * @return n cell indices.
+   * @throws miqd::Error when n > 0 and the archive is empty.
+   */
+  [[nodiscard]] std::vector<std::size_t> sample(Rng& rng, std::size_t n) const {
+    std::vector<std::size_t> out(n);
+    sample(rng, std::span<std::size_t>(out));
+    return out;
+  }
+
+  /**
+   * @brief As sample() above, filling `out` (no allocation).
+   * @param rng the random stream.
+   * @param out receives out.size() draws.
+   */
+  void sample(Rng& rng, std::span<std::size_t> out) const {
+    if (out.empty()) return;
+    if (occupied_.empty()) throw Error("archive sample: the archive is empty");
+    for (auto& c : out) c = occupied_[rng.uniform_int(occupied_.size())];
+  }
+
+  /**
+   * @brief The `k` elites whose stored descriptors are nearest (Euclidean) to `descriptor`,
+   * nearest first; equal distances are ordered by cell index. Fewer when size() < k.
+   *
+   * Used by MIQD for the neighbour policies N_K(fd*) of its target values (paper eq. 13).
+   * Brute force over the elites, O(size() x descriptor_size() x log k), which for archives
+   * of ~10^3 cells costs microseconds.
+   *
+   * @param descriptor descriptor_size() finite values (need not lie in the bounds).
+   * @param k number of neighbours wanted.
+   * @return cell indices.
+   */
+  [[nodiscard]] std::vector<std::size_t> nearest(std::span<const float> descriptor,
+                                                 std::size_t k) const;
+
+  /// Empties every cell (the storage is kept).
+  void clear() noexcept {
+    for (auto c : occupied_) {
+      mask_[c] = 0;
+      fitness_[c] = -std::numeric_limits<double>::infinity();
+    }
+    occupied_.clear();
+  }
+
+  /**
+   * @brief Writes the archive in miqd's binary archive format.
+   *
+   * Layout: magic "MIQDARCH", format version, tessellation kind, solution size, the
+   * tessellation's parameters (CVT centroids included), a checksum of that header, then the
+   * number of elites and each elite (cell, fitness, descriptor, solution) in occupied_cells()
+   * order, and a checksum of that body. Numbers are in the machine's byte order.
+   *
+   * @param os the output stream (binary mode).
+   * @throws miqd::FormatError when the stream fails.
+   */
+  void write(std::ostream& os) const;
+
+  /**
+   * @brief Reads an archive written by write().
+   * @param is the input stream (binary mode).
+   * @return the archive.
+   * @throws miqd::FormatError on a wrong magic, version or kind, a truncated stream, a
+   *         checksum mismatch or inconsistent contents.
+   */
+  [[nodiscard]] static BasicArchive read(std::istream& is);
+
+  /**
+   * @brief Replaces this archive's contents with an archive read from `is`; on any error the
+   * archive is left unchanged.
+   * @param is the input stream (binary mode).
+   * @throws miqd::FormatError as read(); miqd::DimensionError when the stored archive has a
+   *         different tessellation, descriptor size or solution size.
+   */
+  void load(std::istream& is) {
+    BasicArchive loaded = read(is);
+    if (loaded.solution_size_ != solution_size_ || loaded.dims_ != dims_ ||
+        loaded.capacity() != capacity() || !(loaded.tess_ == tess_)) {
+      throw DimensionError("archive load: the stored archive has " +
+                           std::to_string(loaded.capacity()) + " cells, descriptor size " +
+                           std::to_string(loaded.dims_) + ", solution size " +
+                           std::to_string(loaded.solution_size_) + " (or other bounds); this one has " +
+                           std::to_string(capacity()) + ", " + std::to_string(dims_) + ", " +
+                           std::to_string(solution_size_));
+    }
+    *this = std::move(loaded);
+  }
+
+ private:
+  static constexpr std::uint32_t kNoWinner = std::numeric_limits<std::uint32_t>::max();
+  static constexpr char kMagic[8] = {'M', 'I', 'Q', 'D', 'A', 'R', 'C', 'H'};
+
+  static void detail_check(const char* what, std::size_t got, std::size_t expected) {
+    miqd::detail::check_size(what, got, expected);
+  }
+  void check_cell(std::size_t cell) const {
+    if (cell >= fitness_.size()) {
+      throw DimensionError("archive: cell index " + std::to_string(cell) +
+                           " is out of range [0, " + std::to_string(fitness_.size()) + ")");
+    }
+  }
+  void store(std::size_t cell, double f, const float* desc, const float* sol) noexcept {
+    if (mask_[cell] == 0) {
+      mask_[cell] = 1;
+      occupied_.push_back(cell);  // never reallocates: reserved to capacity()
+    }
+    fitness_[cell] = f;
+    std::memcpy(descriptors_.data() + cell * dims_, desc, dims_ * sizeof(float));
+    std::memcpy(solutions_.data() + cell * solution_size_, sol, solution_size_ * sizeof(float));
+  }
+
+  T tess_;
+  std::size_t dims_ = 0;
+  std::size_t solution_size_ = 0;
+  std::vector<double> fitness_;           // per cell; -inf when empty
+  std::vector<float> descriptors_;        // capacity x dims
+  std::vector<float> solutions_;          // capacity x solution_size
+  std::vector<std::uint8_t> mask_;        // 1 when occupied
+  std::vector<std::size_t> occupied_;     // occupied cells, first-fill order
+  // Scratch of add(): the batch winner per cell (kNoWinner between calls), the cells that
+  // got a winner, and each candidate's cell.
+  std::vector<std::uint32_t> winner_;
+  std::vector<std::size_t> touched_;
+  std::vector<std::size_t> cells_;
+};
+
+// ---------------------------------------------------------------------------------------
+// Implementation
+// ---------------------------------------------------------------------------------------
+
+template <Tessellation T>
+InsertCounts BasicArchive<T>::add(std::span<const float> solutions,
+                                  std::span<const double> fitness,
+                                  std::span<const float> descriptors,
+                                  std::span<InsertStatus> status) {
+  const std::size_t batch = fitness.size();
+  detail_check("archive add: solutions (batch x solution_size)", solutions.size(),
+               batch * solution_size_);
+  detail_check("archive add: descriptors (batch x descriptor_size)", descriptors.size(),
+               batch * dims_);
+  detail_check("archive add: status (batch)", status.size(), batch);
+  if (batch >= kNoWinner) throw DimensionError("archive add: batch too large for one call");
+  // Validate everything first so that an error leaves the archive untouched.
+  for (std::size_t i = 0; i < batch; ++i) {
+    if (!std::isfinite(fitness[i])) {
+      throw NumericError("archive add: fitness of candidate " + std::to_string(i) + " is " +
+                         std::to_string(fitness[i]));
+    }
+    for (std::size_t k = 0; k < dims_; ++k) {
+      if (!std::isfinite(descriptors[i * dims_ + k])) {
+        throw NumericError("archive add: descriptor component " + std::to_string(k) +
+                           " of candidate " + std::to_string(i) + " is not finite");
+      }
+    }
+  }
+  cells_.resize(batch);
+  for (std::size_t i = 0; i < batch; ++i) {
+    cells_[i] = tess_.cell_of(descriptors.subspan(i * dims_, dims_));
+  }
+  // Pass 1: per cell, the best candidate of the batch that beats the occupant. Strict '>'
+  // everywhere: ties keep the occupant, and among candidates the earliest.
+  InsertCounts counts;
+  touched_.clear();
+  for (std::size_t i = 0; i < batch; ++i) {
+    status[i] = InsertStatus::rejected;
+    const std::size_t c = cells_[i];
+    const std::uint32_t w = winner_[c];
+    if (w == kNoWinner) {
+      if (mask_[c] != 0 && !(fitness[i] > fitness_[c])) continue;
+      winner_[c] = static_cast<std::uint32_t>(i);
+      touched_.push_back(c);
+    } else if (fitness[i] > fitness[w]) {
+      winner_[c] = static_cast<std::uint32_t>(i);
+    }
+  }
+  // Pass 2: copy each winner once.
+  for (const std::size_t c : touched_) {
+    const std::uint32_t i = winner_[c];
+    winner_[c] = kNoWinner;
+    if (mask_[c] != 0) {
+      status[i] = InsertStatus::improved;
+      ++counts.improved;
+    } else {
+      status[i] = InsertStatus::added;
+      ++counts.added;
+    }
+    store(c, fitness[i], descriptors.data() + std::size_t{i} * dims_,
+          solutions.data() + std::size_t{i} * solution_size_);
+  }
+  counts.rejected = batch - counts.added - counts.improved;
+  return counts;
+}
+
+template <Tessellation T>
+std::vector<std::size_t> BasicArchive<T>::nearest(std::span<const float> descriptor,
+                                                  std::size_t k) const {
+  detail_check("archive nearest: descriptor", descriptor.size(), dims_);
+  for (std::size_t j = 0; j < dims_; ++j) {
+    if (!std::isfinite(descriptor[j])) {
+      throw NumericError("archive nearest: descriptor component " + std::to_string(j) +
+                         " is not finite");
+    }
+  }
+  k = std::min(k, occupied_.size());
+  std::vector<std::pair<double, std::size_t>> heap;  // max-heap of the k best so far
+  heap.reserve(k);
+  if (k == 0) return {};
+  for (const std::size_t c : occupied_) {
+    const float* e = descriptors_.data() + c * dims_;
+    double d2 = 0.0;
+    for (std::size_t j = 0; j < dims_; ++j) {
+      const double diff = static_cast<double>(e[j]) - static_cast<double>(descriptor[j]);
+      d2 += diff * diff;
+    }
+    const std::pair<double, std::size_t> item{d2, c};
+    if (heap.size() < k) {
+      heap.push_back(item);
+      std::push_heap(heap.begin(), heap.end());
+    } else if (item < heap.front()) {
+      std::pop_heap(heap.begin(), heap.end());
+      heap.back() = item;
+      std::push_heap(heap.begin(), heap.end());
+    }
+  }
+  std::sort_heap(heap.begin(), heap.end());
+  std::vector<std::size_t> out(heap.size());
+  for (std::size_t i = 0; i < heap.size(); ++i) out[i] = heap[i].second;
+  return out;
+}
+
+template <Tessellation T>
+void BasicArchive<T>::write(std::ostream& os) const {
+  detail::BinaryWriter w(os);
+  w.bytes(kMagic, sizeof kMagic);
+  w.value(format_version);
+  w.value(static_cast<std::uint32_t>(T::kind_tag));
+  w.u64(solution_size_);
+  tess_.write(w);
+  w.checksum();
+  w.u64(occupied_.size());
+  for (const std::size_t c : occupied_) {
+    w.u64(c);
+    w.value(fitness_[c]);
+    w.values(descriptor(c));
+    w.values(solution(c));
+  }
+  w.checksum();
+}
+
+template <Tessellation T>
+BasicArchive<T> BasicArchive<T>::read(std::istream& is) {
+  detail::BinaryReader r(is);
+  char magic[sizeof kMagic];
+  r.bytes(magic, sizeof magic, "the magic");
+  if (std::memcmp(magic, kMagic, sizeof kMagic) != 0) {
+    throw FormatError("archive file: bad magic (not a miqd archive)");
+  }
+  const auto version = r.value<std::uint32_t>("the version");
+  if (version != format_version) {
+    throw FormatError("archive file: unsupported format version " + std::to_string(version) +
+                      " (this build reads " + std::to_string(format_version) + ")");
+  }
+  const auto kind = r.value<std::uint32_t>("the kind");
+  if (kind != T::kind_tag) {
+    throw FormatError("archive file: tessellation kind " + std::to_string(kind) +
+                      " does not match the requested kind " + std::to_string(T::kind_tag));
+  }
+  const std::size_t solution_size = r.u64("solution size", std::uint64_t{1} << 32);
+  T tess = T::read(r);
+  r.checksum("header");
+  BasicArchive out(std::move(tess), solution_size);
+  const std::size_t n = r.u64("number of elites", out.capacity());
+  std::vector<float> desc(out.dims_);
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::size_t c = r.u64("cell index", out.capacity() - 1);
+    if (out.mask_[c] != 0) {
+      throw FormatError("archive file: cell " + std::to_string(c) + " stored twice");
+    }
+    const auto f = r.value<double>("fitness");
+    r.values(std::span<float>(desc), "descriptor");
+    float* sol = out.solutions_.data() + c * out.solution_size_;
+    r.values(std::span<float>(sol, out.solution_size_), "solution");
+    if (!std::isfinite(f)) throw FormatError("archive file: non-finite fitness stored");
+    out.mask_[c] = 1;
+    out.occupied_.push_back(c);
+    out.fitness_[c] = f;
+    std::copy(desc.begin(), desc.end(), out.descriptors_.begin() + static_cast<std::ptrdiff_t>(c * out.dims_));
+  }
+  r.checksum("elites");
+  return out;
+}
+
+}  // namespace miqd::archive

@@ -1,0 +1,266 @@
+/**
+ * @file
+ * @brief miqd::archive::Cvt, the MAP-Elites archive over a centroidal Voronoi tessellation.
+ */
+#pragma once
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <span>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <miqd/archive/basic_archive.hpp>
+#include <miqd/archive/detail/binary_io.hpp>
+#include <miqd/core/error.hpp>
+#include <miqd/core/rng.hpp>
+
+namespace miqd::archive {
+
+/**
+ * @brief Parameters of a centroidal Voronoi tessellation (CVT) of a box.
+ *
+ * @code{.cpp}
+ * miqd::archive::CvtParams p{.num_cells = 1024, .dims = 2, .seed = 7};
+ * @endcode
+ *
+ * Building costs O(num_samples x num_cells x dims) per k-means iteration: with the defaults
+ * (those of the PGA-ME and QDax examples: 1024 cells from 50,000 samples) about a second;
+ * tests use fewer samples.
+ */
+struct CvtParams {
+  std::size_t num_cells = 1024;          ///< number of cells (centroids); >= 1
+  std::size_t dims = 2;                  ///< descriptor dimension; >= 1
+  std::vector<double> lower{};           ///< lower bound per dimension; empty means 0 everywhere
+  std::vector<double> upper{};           ///< upper bound per dimension; empty means 1 everywhere
+  std::size_t num_samples = 50000;       ///< uniform samples the k-means runs on; >= num_cells
+  std::size_t kmeans_iterations = 30;    ///< maximum Lloyd iterations (stops early when no sample changes cell); 0 keeps the initial centroids
+  std::uint64_t seed = 0;                ///< seed of the samples; the same seed gives the same centroids
+};
+
+/**
+ * @brief A CVT of a box: cells are the Voronoi regions of centroids placed by k-means.
+ *
+ * Following Vassiliades, Chatzilygeroudis & Mouret (2018, "Using centroidal Voronoi
+ * tessellations to scale up the multidimensional archive of phenotypic elites algorithm",
+ * IEEE TEVC): `num_samples` points are drawn uniformly in the box from a miqd::Rng seeded
+ * with `seed`, the first `num_cells` of them are the initial centroids, and Lloyd's
+ * algorithm moves each centroid to the mean of its samples (a centroid that loses all its
+ * samples stays where it is). Every centroid is a mean of points in the box, so it lies in
+ * the box. A descriptor belongs to its nearest centroid (Euclidean, ties to the lower
+ * index); as every centroid is inside the box, a descriptor outside the box lands in a cell
+ * at the box's edge, which is the CVT form of clipping.
+ *
+ * The centroids are stored in archive files, so a loaded archive never recomputes them
+ * (floating-point contraction may make centroids differ between builds with different
+ * instruction sets; within one build, equal seeds give equal centroids).
+ *
+ * Models archive::Tessellation.
+ */
+class CvtTessellation {
+ public:
+  /// Parameters the tessellation is built from.
+  using params_type = CvtParams;
+  /// Identifies CVTs in archive files.
+  static constexpr std::uint32_t kind_tag = 2;
+
+  /**
+   * @brief Runs the seeded k-means.
+   * @param params number of cells, dimension, bounds, samples, iterations and seed.
+   * @throws miqd::ConfigError on zero cells or dimension, num_samples < num_cells, bounds of
+   *         the wrong size, non-finite bounds or lower >= upper.
+   */
+  explicit CvtTessellation(CvtParams params) : p_(std::move(params)) {
+    validate();
+    Rng rng(p_.seed);
+    const std::size_t d = p_.dims;
+    std::vector<float> samples(p_.num_samples * d);
+    for (std::size_t i = 0; i < p_.num_samples; ++i) {
+      for (std::size_t k = 0; k < d; ++k) {
+        samples[i * d + k] = static_cast<float>(rng.uniform(p_.lower[k], p_.upper[k]));
+      }
+    }
+    centroids_.assign(samples.begin(),
+                      samples.begin() + static_cast<std::ptrdiff_t>(p_.num_cells * d));
+    build_soa();
+    std::vector<std::size_t> assign(p_.num_samples, p_.num_cells);
+    std::vector<double> sums(p_.num_cells * d);
+    std::vector<std::size_t> counts(p_.num_cells);
+    for (std::size_t it = 0; it < p_.kmeans_iterations; ++it) {
+      bool changed = false;
+      for (std::size_t i = 0; i < p_.num_samples; ++i) {
+        const std::size_t c = cell_of({samples.data() + i * d, d});
+        changed |= (c != assign[i]);
+        assign[i] = c;
+      }
+      if (!changed) break;
+      std::fill(sums.begin(), sums.end(), 0.0);
+      std::fill(counts.begin(), counts.end(), std::size_t{0});
+      for (std::size_t i = 0; i < p_.num_samples; ++i) {
+        ++counts[assign[i]];
+        for (std::size_t k = 0; k < d; ++k) sums[assign[i] * d + k] += samples[i * d + k];
+      }
+      for (std::size_t c = 0; c < p_.num_cells; ++c) {
+        if (counts[c] == 0) continue;
+        for (std::size_t k = 0; k < d; ++k) {
+          centroids_[c * d + k] =
+              static_cast<float>(sums[c * d + k] / static_cast<double>(counts[c]));
+        }
+      }
+      build_soa();
+    }
+  }
+
+  /// Number of cells.
+  [[nodiscard]] std::size_t num_cells() const noexcept { return p_.num_cells; }
+  /// Descriptor dimension.
+  [[nodiscard]] std::size_t dims() const noexcept { return p_.dims; }
+  /// The parameters, with default bounds filled in.
+  [[nodiscard]] const CvtParams& params() const noexcept { return p_; }
+  /// All centroids, num_cells() x dims() floats, each centroid contiguous.
+  [[nodiscard]] std::span<const float> centroids() const noexcept { return centroids_; }
+  /// The centroid of one cell. @param cell index in [0, num_cells()).
+  [[nodiscard]] std::span<const float> centroid(std::size_t cell) const {
+    if (cell >= p_.num_cells) {
+      throw DimensionError("cvt centroid: cell index " + std::to_string(cell) +
+                           " out of range [0, " + std::to_string(p_.num_cells) + ")");
+    }
+    return {centroids_.data() + cell * p_.dims, p_.dims};
+  }
+
+  /**
+   * @brief The nearest centroid to `d` (ties to the lower index); no checks.
+   * @param d dims() finite values.
+   */
+  [[nodiscard]] std::size_t cell_of(std::span<const float> d) const noexcept {
+    // Brute force over dimension-major centroids, in blocks whose distances the compiler
+    // vectorises; 1024 cells x 2 dims cost well under a microsecond.
+    constexpr std::size_t kBlock = 64;
+    std::array<float, kBlock> dist{};
+    float best = std::numeric_limits<float>::infinity();
+    std::size_t best_cell = 0;
+    const std::size_t n = p_.num_cells;
+    for (std::size_t b = 0; b < n; b += kBlock) {
+      const std::size_t m = std::min(kBlock, n - b);
+      for (std::size_t j = 0; j < m; ++j) dist[j] = 0.0f;
+      for (std::size_t k = 0; k < p_.dims; ++k) {
+        const float x = d[k];
+        const float* col = soa_.data() + k * n + b;
+        for (std::size_t j = 0; j < m; ++j) {
+          const float diff = col[j] - x;
+          dist[j] += diff * diff;
+        }
+      }
+      for (std::size_t j = 0; j < m; ++j) {
+        if (dist[j] < best) {
+          best = dist[j];
+          best_cell = b + j;
+        }
+      }
+    }
+    return best_cell;
+  }
+
+  /// Equal parameters and centroids. @param a one tessellation. @param o the other.
+  friend bool operator==(const CvtTessellation& a, const CvtTessellation& o) noexcept {
+    return a.p_.dims == o.p_.dims && a.p_.num_cells == o.p_.num_cells &&
+           a.p_.lower == o.p_.lower && a.p_.upper == o.p_.upper && a.centroids_ == o.centroids_;
+  }
+
+  /// Writes the parameters and centroids (archive files). @param w the writer.
+  void write(detail::BinaryWriter& w) const {
+    w.u64(p_.num_cells);
+    w.u64(p_.dims);
+    w.u64(p_.num_samples);
+    w.u64(p_.kmeans_iterations);
+    w.value(p_.seed);
+    w.values(std::span<const double>(p_.lower));
+    w.values(std::span<const double>(p_.upper));
+    w.values(std::span<const float>(centroids_));
+  }
+
+  /// Reads what write() wrote, without rerunning k-means. @param r the reader.
+  static CvtTessellation read(detail::BinaryReader& r) {
+    CvtTessellation t;
+    t.p_.num_cells = r.u64("cvt number of cells", std::uint64_t{1} << 32);
+    t.p_.dims = r.u64("cvt dimension", 1024);
+    t.p_.num_samples = r.u64("cvt number of samples", std::uint64_t{1} << 40);
+    t.p_.kmeans_iterations = r.u64("cvt iterations", std::uint64_t{1} << 40);
+    t.p_.seed = r.value<std::uint64_t>("cvt seed");
+    t.p_.lower.resize(t.p_.dims);
+    t.p_.upper.resize(t.p_.dims);
+    r.values(std::span<double>(t.p_.lower), "cvt lower bounds");
+    r.values(std::span<double>(t.p_.upper), "cvt upper bounds");
+    t.centroids_.resize(t.p_.num_cells * t.p_.dims);
+    r.values(std::span<float>(t.centroids_), "cvt centroids");
+    try {
+      t.validate();
+    } catch (const ConfigError& e) {
+      throw FormatError(std::string("archive file: invalid cvt: ") + e.what());
+    }
+    for (float c : t.centroids_) {
+      if (!std::isfinite(c)) throw FormatError("archive file: non-finite cvt centroid");
+    }
+    t.build_soa();
+    return t;
+  }
+
+ private:
+  CvtTessellation() = default;
+
+  void validate() {
+    if (p_.num_cells == 0) throw ConfigError("cvt archive: num_cells is 0");
+    if (p_.dims == 0) throw ConfigError("cvt archive: dims is 0");
+    if (p_.num_samples < p_.num_cells) {
+      throw ConfigError("cvt archive: num_samples (" + std::to_string(p_.num_samples) +
+                        ") must be at least num_cells (" + std::to_string(p_.num_cells) + ")");
+    }
+    if (p_.lower.empty()) p_.lower.assign(p_.dims, 0.0);
+    if (p_.upper.empty()) p_.upper.assign(p_.dims, 1.0);
+    if (p_.lower.size() != p_.dims || p_.upper.size() != p_.dims) {
+      throw ConfigError("cvt archive: lower/upper have " + std::to_string(p_.lower.size()) +
+                        "/" + std::to_string(p_.upper.size()) + " entries, dims is " +
+                        std::to_string(p_.dims));
+    }
+    for (std::size_t k = 0; k < p_.dims; ++k) {
+      if (!std::isfinite(p_.lower[k]) || !std::isfinite(p_.upper[k]) ||
+          !(p_.lower[k] < p_.upper[k])) {
+        throw ConfigError("cvt archive: bounds of dimension " + std::to_string(k) + " are [" +
+                          std::to_string(p_.lower[k]) + ", " + std::to_string(p_.upper[k]) +
+                          "]; need finite lower < upper");
+      }
+    }
+  }
+
+  void build_soa() {
+    const std::size_t n = p_.num_cells, d = p_.dims;
+    soa_.resize(n * d);
+    for (std::size_t c = 0; c < n; ++c) {
+      for (std::size_t k = 0; k < d; ++k) soa_[k * n + c] = centroids_[c * d + k];
+    }
+  }
+
+  CvtParams p_;
+  std::vector<float> centroids_;  // num_cells x dims, centroid-major
+  std::vector<float> soa_;        // dims x num_cells, for the lookup
+};
+
+/**
+ * @brief MAP-Elites archive over a centroidal Voronoi tessellation (CVT-MAP-Elites,
+ * Vassiliades et al., 2018, IEEE TEVC).
+ *
+ * @code{.cpp}
+ * miqd::archive::Cvt archive(miqd::archive::CvtParams{.num_cells = 1024, .dims = 2}, 1500);
+ * archive.add(solutions, fitness, descriptors);
+ * @endcode
+ *
+ * @see archive::BasicArchive for the members, archive::CvtTessellation for the cells.
+ */
+using Cvt = BasicArchive<CvtTessellation>;
+
+}  // namespace miqd::archive

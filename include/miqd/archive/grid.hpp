@@ -1,0 +1,196 @@
+/**
+ * @file
+ * @brief miqd::archive::Grid, the MAP-Elites archive over a regular grid of cells.
+ */
+#pragma once
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <miqd/archive/basic_archive.hpp>
+#include <miqd/archive/detail/binary_io.hpp>
+#include <miqd/core/error.hpp>
+
+namespace miqd::archive {
+
+/**
+ * @brief Shape and bounds of a regular grid over the descriptor space.
+ *
+ * @code{.cpp}
+ * miqd::archive::GridParams p{.cells_per_dim = {32, 32}};   // [0, 1]^2, 1024 cells
+ * @endcode
+ */
+struct GridParams {
+  std::vector<std::size_t> cells_per_dim{};///< cells along each descriptor dimension (its size is the descriptor dimension); each >= 1
+  std::vector<double> lower{};             ///< lower bound per dimension; empty means 0 everywhere
+  std::vector<double> upper{};             ///< upper bound per dimension; empty means 1 everywhere
+};
+
+/**
+ * @brief A regular grid tessellation: each dimension [lower, upper) is cut into equal bins.
+ *
+ * Dimension k of a descriptor d falls into bin floor((d_k - lower_k) / (upper_k - lower_k)
+ * * n_k), clipped to [0, n_k - 1]: a descriptor outside the bounds (or exactly on the upper
+ * bound) belongs to the edge cell. The cell index is row-major with the first dimension
+ * most significant (C order, as numpy's ravel_multi_index), so for a 2-D grid cell =
+ * i_0 * n_1 + i_1.
+ *
+ * Models archive::Tessellation.
+ */
+class GridTessellation {
+ public:
+  /// Parameters the grid is built from.
+  using params_type = GridParams;
+  /// Identifies grids in archive files.
+  static constexpr std::uint32_t kind_tag = 1;
+
+  /**
+   * @brief Validates `params` and fills in default bounds.
+   * @param params the grid's shape and bounds.
+   * @throws miqd::ConfigError on an empty shape, a zero count, bounds of the wrong size,
+   *         non-finite bounds, lower >= upper, or more than 2^32 cells.
+   */
+  explicit GridTessellation(GridParams params) : p_(std::move(params)) {
+    const std::size_t d = p_.cells_per_dim.size();
+    if (d == 0) throw ConfigError("grid archive: cells_per_dim is empty");
+    if (p_.lower.empty()) p_.lower.assign(d, 0.0);
+    if (p_.upper.empty()) p_.upper.assign(d, 1.0);
+    if (p_.lower.size() != d || p_.upper.size() != d) {
+      throw ConfigError("grid archive: lower/upper have " + std::to_string(p_.lower.size()) +
+                        "/" + std::to_string(p_.upper.size()) + " entries, cells_per_dim has " +
+                        std::to_string(d));
+    }
+    num_cells_ = 1;
+    for (std::size_t k = 0; k < d; ++k) {
+      if (p_.cells_per_dim[k] == 0) {
+        throw ConfigError("grid archive: cells_per_dim[" + std::to_string(k) + "] is 0");
+      }
+      if (!std::isfinite(p_.lower[k]) || !std::isfinite(p_.upper[k]) ||
+          !(p_.lower[k] < p_.upper[k])) {
+        throw ConfigError("grid archive: bounds of dimension " + std::to_string(k) + " are [" +
+                          std::to_string(p_.lower[k]) + ", " + std::to_string(p_.upper[k]) +
+                          "]; need finite lower < upper");
+      }
+      if (num_cells_ > (std::size_t{1} << 32) / p_.cells_per_dim[k]) {
+        throw ConfigError("grid archive: more than 2^32 cells");
+      }
+      num_cells_ *= p_.cells_per_dim[k];
+    }
+  }
+
+  /// Total number of cells (the product of cells_per_dim).
+  [[nodiscard]] std::size_t num_cells() const noexcept { return num_cells_; }
+  /// Descriptor dimension.
+  [[nodiscard]] std::size_t dims() const noexcept { return p_.cells_per_dim.size(); }
+  /// The parameters, with default bounds filled in.
+  [[nodiscard]] const GridParams& params() const noexcept { return p_; }
+  /// Cells along each dimension.
+  [[nodiscard]] std::span<const std::size_t> cells_per_dim() const noexcept {
+    return p_.cells_per_dim;
+  }
+
+  /**
+   * @brief The cell of a descriptor (clipped to the bounds); no checks.
+   * @param d dims() finite values.
+   */
+  [[nodiscard]] std::size_t cell_of(std::span<const float> d) const noexcept {
+    std::size_t cell = 0;
+    for (std::size_t k = 0; k < p_.cells_per_dim.size(); ++k) {
+      const std::size_t n = p_.cells_per_dim[k];
+      const double x = (static_cast<double>(d[k]) - p_.lower[k]) / (p_.upper[k] - p_.lower[k]) *
+                       static_cast<double>(n);
+      std::size_t i = 0;
+      if (x >= static_cast<double>(n)) {
+        i = n - 1;
+      } else if (x > 0.0) {
+        i = static_cast<std::size_t>(x);
+      }
+      cell = cell * n + i;
+    }
+    return cell;
+  }
+
+  /**
+   * @brief The per-dimension bin indices of a cell (the inverse of the row-major index).
+   * @param cell index in [0, num_cells()).
+   * @param out receives dims() indices.
+   */
+  void coordinates(std::size_t cell, std::span<std::size_t> out) const {
+    miqd::detail::check_size("grid coordinates: out", out.size(), dims());
+    for (std::size_t k = dims(); k-- > 0;) {
+      out[k] = cell % p_.cells_per_dim[k];
+      cell /= p_.cells_per_dim[k];
+    }
+  }
+
+  /**
+   * @brief The centre of a cell in descriptor space.
+   * @param cell index in [0, num_cells()).
+   * @return dims() values.
+   */
+  [[nodiscard]] std::vector<double> centre(std::size_t cell) const {
+    std::vector<std::size_t> idx(dims());
+    coordinates(cell, idx);
+    std::vector<double> c(dims());
+    for (std::size_t k = 0; k < dims(); ++k) {
+      c[k] = p_.lower[k] + (static_cast<double>(idx[k]) + 0.5) * (p_.upper[k] - p_.lower[k]) /
+                               static_cast<double>(p_.cells_per_dim[k]);
+    }
+    return c;
+  }
+
+  /// Equal shape and bounds. @param a one grid. @param o the other.
+  friend bool operator==(const GridTessellation& a, const GridTessellation& o) noexcept {
+    return a.p_.cells_per_dim == o.p_.cells_per_dim && a.p_.lower == o.p_.lower &&
+           a.p_.upper == o.p_.upper;
+  }
+
+  /// Writes the grid's parameters (archive files). @param w the writer.
+  void write(detail::BinaryWriter& w) const {
+    w.u64(dims());
+    for (std::size_t k = 0; k < dims(); ++k) {
+      w.u64(p_.cells_per_dim[k]);
+      w.value(p_.lower[k]);
+      w.value(p_.upper[k]);
+    }
+  }
+
+  /// Reads parameters written by write(). @param r the reader.
+  static GridTessellation read(detail::BinaryReader& r) {
+    GridParams p;
+    const std::size_t d = r.u64("grid dimension", 1024);
+    for (std::size_t k = 0; k < d; ++k) {
+      p.cells_per_dim.push_back(r.u64("grid cells per dimension", std::uint64_t{1} << 32));
+      p.lower.push_back(r.value<double>("grid lower bound"));
+      p.upper.push_back(r.value<double>("grid upper bound"));
+    }
+    try {
+      return GridTessellation(std::move(p));
+    } catch (const ConfigError& e) {
+      throw FormatError(std::string("archive file: invalid grid: ") + e.what());
+    }
+  }
+
+ private:
+  GridParams p_;
+  std::size_t num_cells_ = 0;
+};
+
+/**
+ * @brief MAP-Elites archive over a regular grid (Mouret & Clune, 2015, arXiv:1504.04909).
+ *
+ * @code{.cpp}
+ * miqd::archive::Grid archive(miqd::archive::GridParams{.cells_per_dim = {32, 32}}, 1500);
+ * archive.add(solutions, fitness, descriptors);
+ * @endcode
+ *
+ * @see archive::BasicArchive for the members, archive::GridTessellation for the cells.
+ */
+using Grid = BasicArchive<GridTessellation>;
+
+}  // namespace miqd::archive
