@@ -1,0 +1,224 @@
+/**
+ * @file
+ * @brief parallel::ThreadPool, a fixed set of worker threads running parallel_for loops.
+ */
+#pragma once
+
+#include <atomic>
+#include <condition_variable>
+#include <cstddef>
+#include <cstdint>
+#include <exception>
+#include <limits>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <type_traits>
+#include <utility>
+#include <vector>
+
+#include <miqd/core/error.hpp>
+
+namespace miqd::parallel {
+
+/**
+ * @brief A fixed number of threads that run the iterations of parallel_for() loops.
+ *
+ * @code{.cpp}
+ * miqd::parallel::ThreadPool pool(4);
+ * std::vector<double> out(100);
+ * pool.parallel_for(out.size(), [&](std::size_t i, std::size_t worker) {
+ *   out[i] = work(i, scratch[worker]);   // one scratch buffer per worker, no locking
+ * });
+ * @endcode
+ *
+ * `num_threads()` participants run each loop: the calling thread (worker index 0) and
+ * `num_threads() - 1` background threads (worker indices 1 ..). With one thread the loop
+ * runs inline on the caller, in index order. Iterations are handed out dynamically (an
+ * atomic counter), so which worker runs which index varies from run to run; code whose
+ * results must not depend on the thread count keys its randomness and its outputs on the
+ * index `i`, and uses `worker` only to pick scratch space.
+ *
+ * The pool has no global state: it owns its threads, which wait on a condition variable
+ * between loops and are joined by the destructor.
+ */
+class ThreadPool {
+ public:
+  /**
+   * @brief Starts `num_threads - 1` background threads (the caller is the last one).
+   * @param num_threads total participants in each loop, >= 1.
+   * @throws miqd::ConfigError when num_threads is 0.
+   */
+  explicit ThreadPool(std::size_t num_threads) : num_threads_(num_threads) {
+    if (num_threads == 0) {
+      throw ConfigError("ThreadPool: num_threads must be >= 1, got 0");
+    }
+    workers_.reserve(num_threads - 1);
+    try {
+      for (std::size_t w = 1; w < num_threads; ++w) {
+        workers_.emplace_back([this, w] { worker_loop(w); });
+      }
+    } catch (...) {
+      shutdown();
+      throw;
+    }
+  }
+
+  ThreadPool(const ThreadPool&) = delete;             ///< threads are not copyable
+  ThreadPool& operator=(const ThreadPool&) = delete;  ///< threads are not copyable
+
+  /// @brief Stops and joins the background threads (after any running loop has ended).
+  ~ThreadPool() { shutdown(); }
+
+  /// @brief Number of participants in each loop (worker indices are in [0, num_threads())).
+  [[nodiscard]] std::size_t num_threads() const noexcept { return num_threads_; }
+
+  /**
+   * @brief Calls f(i, worker) once for every i in [0, n) and returns when all are done.
+   *
+   * @tparam F callable as `f(std::size_t i, std::size_t worker)`; called concurrently from
+   *         several threads, so it must be safe to call that way.
+   * @param n number of iterations.
+   * @param f the loop body.
+   *
+   * Every index runs, even when some throw: once all have finished, the exception of the
+   * smallest index that threw is rethrown on the caller (the smallest, not the first in
+   * time, so that what the caller sees does not depend on scheduling).
+   *
+   * Loops are serialised: concurrent calls from different threads run one after the
+   * other. Calling parallel_for on the same pool from inside `f` would wait on itself; it
+   * is detected and reported as miqd::ConfigError.
+   */
+  template <class F>
+  void parallel_for(std::size_t n, F&& f) {
+    static_assert(std::is_invocable_v<F&, std::size_t, std::size_t>,
+                  "ThreadPool::parallel_for: f must be callable as f(std::size_t i, "
+                  "std::size_t worker)");
+    if (n == 0) return;
+    if (is_participant()) {
+      throw ConfigError("ThreadPool::parallel_for: called from inside a loop body running "
+                        "on the same pool (nested loops on one pool are not supported)");
+    }
+    std::lock_guard<std::mutex> serial(loop_mutex_);
+    using Body = std::remove_reference_t<F>;
+    Job job;
+    job.n = n;
+    job.body = static_cast<const void*>(std::addressof(f));
+    job.call = [](const void* body, std::size_t i, std::size_t worker) {
+      (*static_cast<Body*>(const_cast<void*>(body)))(i, worker);
+    };
+
+    if (workers_.empty()) {
+      // One participant: inline, in index order.
+      set_caller(std::this_thread::get_id());
+      run_indices(job, 0);
+      set_caller(std::thread::id());
+      finish(job);
+      return;
+    }
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      job_ = &job;
+      caller_ = std::this_thread::get_id();
+      active_ = workers_.size();
+      ++generation_;
+    }
+    wake_.notify_all();
+    run_indices(job, 0);
+    {
+      // Every background thread checks in and out of each loop, so after this wait none
+      // of them touches `job` (which lives on this stack frame) any more.
+      std::unique_lock<std::mutex> lock(mutex_);
+      done_.wait(lock, [this] { return active_ == 0; });
+      job_ = nullptr;
+      caller_ = std::thread::id();
+    }
+    finish(job);
+  }
+
+ private:
+  struct Job {
+    std::size_t n = 0;
+    const void* body = nullptr;
+    void (*call)(const void*, std::size_t, std::size_t) = nullptr;
+    std::atomic<std::size_t> next{0};
+    std::mutex error_mutex;
+    std::exception_ptr error;
+    std::size_t error_index = std::numeric_limits<std::size_t>::max();
+  };
+
+  static void run_indices(Job& job, std::size_t worker) {
+    for (;;) {
+      const std::size_t i = job.next.fetch_add(1, std::memory_order_relaxed);
+      if (i >= job.n) return;
+      try {
+        job.call(job.body, i, worker);
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(job.error_mutex);
+        if (i < job.error_index) {
+          job.error_index = i;
+          job.error = std::current_exception();
+        }
+      }
+    }
+  }
+
+  static void finish(Job& job) {
+    if (job.error) std::rethrow_exception(job.error);
+  }
+
+  void set_caller(std::thread::id id) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    caller_ = id;
+  }
+
+  bool is_participant() const {
+    const auto self = std::this_thread::get_id();
+    for (const auto& t : workers_) {
+      if (t.get_id() == self) return true;
+    }
+    std::lock_guard<std::mutex> lock(mutex_);
+    return caller_ == self;
+  }
+
+  void worker_loop(std::size_t worker) {
+    std::uint64_t seen = 0;
+    std::unique_lock<std::mutex> lock(mutex_);
+    for (;;) {
+      wake_.wait(lock, [&] { return stop_ || generation_ != seen; });
+      if (stop_) return;
+      seen = generation_;
+      Job* job = job_;
+      lock.unlock();
+      run_indices(*job, worker);
+      lock.lock();
+      if (--active_ == 0) done_.notify_all();
+    }
+  }
+
+  void shutdown() noexcept {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    wake_.notify_all();
+    for (auto& t : workers_) {
+      if (t.joinable()) t.join();
+    }
+    workers_.clear();
+  }
+
+  std::size_t num_threads_;
+  std::vector<std::thread> workers_;
+  std::mutex loop_mutex_;          // one loop at a time
+  mutable std::mutex mutex_;       // guards everything below
+  std::condition_variable wake_;   // a new loop or stop
+  std::condition_variable done_;   // the last background thread left the loop
+  Job* job_ = nullptr;
+  std::thread::id caller_;
+  std::size_t active_ = 0;
+  std::uint64_t generation_ = 0;
+  bool stop_ = false;
+};
+
+}  // namespace miqd::parallel
