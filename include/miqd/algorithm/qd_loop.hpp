@@ -1,0 +1,343 @@
+/**
+ * @file
+ * @brief algorithm::QdLoop: the generic quality-diversity loop every algorithm of miqd runs.
+ */
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <istream>
+#include <limits>
+#include <ostream>
+#include <span>
+#include <string>
+#include <tuple>
+#include <utility>
+#include <vector>
+
+#include <miqd/algorithm/concepts.hpp>
+#include <miqd/algorithm/context.hpp>
+#include <miqd/archive/metrics.hpp>
+#include <miqd/core/eigen.hpp>
+#include <miqd/core/error.hpp>
+#include <miqd/core/rng.hpp>
+#include <miqd/env/concepts.hpp>
+#include <miqd/env/rollout.hpp>
+#include <miqd/nn/init.hpp>
+#include <miqd/nn/team.hpp>
+#include <miqd/parallel/evaluator.hpp>
+#include <miqd/parallel/thread_pool.hpp>
+
+namespace miqd::algorithm {
+
+/// @brief Hyper-parameters of the generic loop. Every field has a usable default.
+struct LoopParams {
+  std::size_t batch_size = 8;    ///< offspring per iteration (B; the paper evaluates 8 teams)
+  std::size_t init_teams = 64;   ///< random teams evaluated to seed the archive
+  std::size_t threads = 1;       ///< worker threads; results never depend on it
+  std::uint64_t seed = 0;        ///< root seed of the run
+  double fitness_offset = 0.0;   ///< subtracted from every fitness in the QD-score (archive::metrics)
+  env::RolloutOptions rollout{}; ///< episode length and exploration noise of evaluations
+  std::vector<std::size_t> actor_hidden = {64, 64};  ///< hidden widths of each agent's actor
+};
+
+/// @brief What one iteration (or the initialisation) did, and the metrics after it.
+struct IterationStats {
+  std::size_t iteration = 0;    ///< 0 for the initialisation, then 1, 2, ...
+  std::size_t evaluations = 0;  ///< total episodes evaluated so far
+  std::size_t added = 0;        ///< offspring that filled an empty cell
+  std::size_t improved = 0;     ///< offspring that replaced a worse elite
+  std::size_t rejected = 0;     ///< valid offspring that did not enter
+  std::size_t invalid = 0;      ///< offspring whose episode produced NaN/inf (discarded)
+  double best_offspring = -std::numeric_limits<double>::infinity();  ///< best valid fitness this iteration
+  archive::Metrics metrics{};   ///< QD-score, coverage, max fitness after the iteration
+};
+
+/**
+ * @brief The generic QD loop of the design: emitters propose, the evaluator rolls out, the
+ * archive keeps the elites (paper eq. 4).
+ *
+ * @tparam Parts a parts bundle naming `environment_type` (an env::Environment),
+ *         `archive_type` (an archive::Archive) and `emitters_type` (a std::tuple of
+ *         algorithm::Emitter types). Algorithms are aliases of QdLoop over a bundle, e.g.
+ *         algorithm::MapElitesMA.
+ *
+ * @code{.cpp}
+ * using Algo = miqd::algorithm::MapElitesMA<miqd::env::CoopPoint>;
+ * Algo algo({.batch_size = 32, .seed = 1}, miqd::env::CoopPoint{},
+ *           miqd::archive::Grid({.cells_per_dim = {16, 16}}, 1));  // size fixed below
+ * algo.initialise();
+ * for (int i = 0; i < 100; ++i) algo.step();
+ * @endcode
+ *
+ * One iteration, top to bottom as the design describes it:
+ * 1. every emitter prepares (e.g. trains its critic) and writes its share of the batch;
+ * 2. the batch is evaluated in parallel, offspring j with its own stream, so results do
+ *    not depend on the number of threads;
+ * 3. valid offspring are offered to the archive in batch order;
+ * 4. every emitter observes the whole batch (e.g. fills its replay buffer, updates CEM).
+ *
+ * Randomness: iteration i uses streams derived from (seed, i) only, so a run resumed from
+ * a checkpoint taken after iteration i continues exactly as the uninterrupted run.
+ *
+ * The archive passed in is resized to the team vector if its solution size does not match
+ * (it must be empty then).
+ */
+template <class Parts>
+class QdLoop {
+ public:
+  using environment_type = typename Parts::environment_type;  ///< the task
+  using archive_type = typename Parts::archive_type;          ///< where elites live
+  using emitters_type = typename Parts::emitters_type;        ///< std::tuple of emitters
+  using context_type = Context<archive_type, environment_type>;  ///< what emitters see
+  using batch_type = MatrixX<float>;                          ///< one team per column
+  using results_type = std::vector<env::EpisodeResult>;       ///< one result per column
+
+  static_assert(env::Environment<environment_type>,
+                "QdLoop: Parts::environment_type must model miqd::env::Environment");
+
+  /**
+   * @param params loop hyper-parameters.
+   * @param environment the prototype environment (copied once per worker).
+   * @param archive an empty archive whose descriptor size equals the environment's
+   *        feature size.
+   * @param emitters the emitters, in the order they fill each batch.
+   * @throws miqd::ConfigError when the shares do not add up to the batch or the archive
+   *         does not fit the environment.
+   */
+  QdLoop(LoopParams params, environment_type environment, archive_type archive,
+         emitters_type emitters = emitters_type())
+      : params_(std::move(params)),
+        env_(std::move(environment)),
+        layout_(make_layout(env_, params_.actor_hidden)),
+        archive_(std::move(archive)),
+        emitters_(std::move(emitters)),
+        pool_(params_.threads),
+        evaluator_(env_, pool_) {
+    if (archive_.descriptor_size() != env_.feature_size()) {
+      throw ConfigError("QdLoop: archive has " + std::to_string(archive_.descriptor_size()) +
+                        " descriptor dimensions but the environment's feature size is " +
+                        std::to_string(env_.feature_size()));
+    }
+    if (archive_.solution_size() != layout_.num_parameters()) {
+      if (!archive_.empty()) {
+        throw ConfigError("QdLoop: archive solution size " +
+                          std::to_string(archive_.solution_size()) + " != team size " +
+                          std::to_string(layout_.num_parameters()));
+      }
+      archive_ = archive_type(archive_.tessellation(), layout_.num_parameters());
+    }
+    std::size_t total = 0;
+    std::apply([&](const auto&... e) { ((total += e.count(params_.batch_size)), ...); },
+               emitters_);
+    if (total != params_.batch_size) {
+      throw ConfigError("QdLoop: the emitters produce " + std::to_string(total) +
+                        " offspring per iteration but batch_size is " +
+                        std::to_string(params_.batch_size));
+    }
+    if (params_.init_teams == 0) throw ConfigError("QdLoop: init_teams must be at least 1");
+  }
+
+  /// The actor layout of one team: one MLP per agent, obs_i -> hidden -> act_i (tanh).
+  static nn::TeamLayout make_layout(const environment_type& e,
+                                    const std::vector<std::size_t>& hidden) {
+    std::vector<std::size_t> obs, act;
+    for (std::size_t i = 0; i < e.num_agents(); ++i) {
+      obs.push_back(e.observation_size(i));
+      act.push_back(e.action_size(i));
+    }
+    return nn::TeamLayout::actors(obs, act, hidden);
+  }
+
+  /**
+   * @brief Evaluates `init_teams` random teams (uniform fan-in initialisation) and inserts
+   * them; emitters observe them too (so replay buffers start filled).
+   * @return the statistics of iteration 0.
+   */
+  IterationStats initialise() {
+    batch_type batch(layout_.num_parameters(), params_.init_teams);
+    Rng rng(params_.seed, 0);
+    for (std::size_t j = 0; j < params_.init_teams; ++j) {
+      Rng team_rng = rng.split(j);
+      nn::init_team_uniform_fan_in(layout_, std::span<float>(batch.col(j).data(),
+                                   static_cast<std::size_t>(batch.rows())), team_rng);
+    }
+    iteration_ = 0;
+    return evaluate_and_insert(batch, /*emit=*/false);
+  }
+
+  /**
+   * @brief Runs one iteration (emit, evaluate, insert, observe).
+   * @return its statistics.
+   * @throws miqd::Error when called before initialise().
+   */
+  IterationStats step() {
+    if (evaluations_ == 0) throw Error("QdLoop::step: call initialise() first");
+    ++iteration_;
+    batch_type batch(layout_.num_parameters(), params_.batch_size);
+    context_type ctx = context();
+    std::size_t first = 0;
+    std::size_t k = 0;
+    Rng iteration_rng(params_.seed, 2 * iteration_);
+    std::apply(
+        [&](auto&... e) {
+          (
+              [&] {
+                Rng r = iteration_rng.split(k++);
+                e.prepare(ctx, r);
+                const std::size_t n = e.count(params_.batch_size);
+                e.emit(ctx, r, batch, first, n);
+                first += n;
+              }(),
+              ...);
+        },
+        emitters_);
+    return evaluate_and_insert(batch, /*emit=*/true);
+  }
+
+  /// The archive of elites.
+  [[nodiscard]] const archive_type& archive() const noexcept { return archive_; }
+  /// The emitters (e.g. to read a critic's loss).
+  [[nodiscard]] emitters_type& emitters() noexcept { return emitters_; }
+  /// The team layout (agents' actors inside a team vector).
+  [[nodiscard]] const nn::TeamLayout& layout() const noexcept { return layout_; }
+  /// The prototype environment.
+  [[nodiscard]] const environment_type& environment() const noexcept { return env_; }
+  /// The loop's hyper-parameters.
+  [[nodiscard]] const LoopParams& params() const noexcept { return params_; }
+  /// Iterations completed (0 right after initialise()).
+  [[nodiscard]] std::size_t iteration() const noexcept { return iteration_; }
+  /// Episodes evaluated so far.
+  [[nodiscard]] std::size_t evaluations() const noexcept { return evaluations_; }
+  /// QD-score, coverage and max fitness of the archive now.
+  [[nodiscard]] archive::Metrics metrics() const {
+    return archive::metrics(archive_, params_.fitness_offset);
+  }
+
+  /**
+   * @brief Writes everything a resumed run needs: counters, archive and emitter state.
+   * @param os a binary stream.
+   */
+  void save(std::ostream& os) const {
+    const std::uint64_t header[3] = {kStateMagic, iteration_, evaluations_};
+    os.write(reinterpret_cast<const char*>(header), sizeof header);
+    archive_.write(os);
+    std::apply(
+        [&](const auto&... e) {
+          (
+              [&] {
+                if constexpr (requires { e.save(os); }) e.save(os);
+              }(),
+              ...);
+        },
+        emitters_);
+    if (!os) throw FormatError("QdLoop::save: the stream failed while writing");
+  }
+
+  /**
+   * @brief Restores a state written by save() with the same parts and parameters.
+   * @param is a binary stream.
+   * @throws miqd::FormatError when the stream is truncated or not a loop state; the loop is
+   *         then unchanged.
+   */
+  void load(std::istream& is) {
+    std::uint64_t header[3] = {};
+    if (!is.read(reinterpret_cast<char*>(header), sizeof header) || header[0] != kStateMagic) {
+      throw FormatError("QdLoop::load: not a miqd loop state (bad or missing header)");
+    }
+    archive_type a = archive_type::read(is);
+    if (a.solution_size() != archive_.solution_size() ||
+        a.descriptor_size() != archive_.descriptor_size() || a.capacity() != archive_.capacity()) {
+      throw FormatError("QdLoop::load: the saved archive has a different shape than this run's");
+    }
+    emitters_type emitters = emitters_;
+    std::apply(
+        [&](auto&... e) {
+          (
+              [&] {
+                if constexpr (requires { e.load(is); }) e.load(is);
+              }(),
+              ...);
+        },
+        emitters);
+    archive_ = std::move(a);
+    emitters_ = std::move(emitters);
+    iteration_ = header[1];
+    evaluations_ = header[2];
+  }
+
+ private:
+  static constexpr std::uint64_t kStateMagic = 0x3130504f4f4c514dULL;  // "MQLOOP01"
+
+  context_type context() {
+    return context_type{archive_, layout_, env_, pool_, params_.rollout, iteration_};
+  }
+
+  bool needs_transitions() const {
+    bool need = false;
+    std::apply([&](const auto&... e) { ((need = need || e.needs_transitions()), ...); },
+               emitters_);
+    return need;
+  }
+
+  IterationStats evaluate_and_insert(const batch_type& batch, bool emit) {
+    (void)emit;
+    const auto n = static_cast<std::size_t>(batch.cols());
+    env::RolloutOptions options = params_.rollout;
+    options.record_transitions = needs_transitions();
+    const std::size_t solution_size = layout_.num_parameters();
+    results_type results = evaluator_.evaluate(
+        n,
+        [&](std::size_t j) {
+          return nn::TeamPolicy<float>(
+              layout_, std::span<const float>(batch.col(static_cast<Eigen::Index>(j)).data(),
+                                              solution_size));
+        },
+        Rng(params_.seed, 2 * iteration_ + 1), options);
+    evaluations_ += n;
+
+    IterationStats stats;
+    stats.iteration = iteration_;
+    // Offer the valid offspring to the archive, in batch order.
+    std::vector<float> solutions, descriptors;
+    std::vector<double> fitness;
+    solutions.reserve(n * solution_size);
+    for (std::size_t j = 0; j < n; ++j) {
+      const auto& r = results[j];
+      if (!r.valid) {
+        ++stats.invalid;
+        continue;
+      }
+      const float* col = batch.col(static_cast<Eigen::Index>(j)).data();
+      solutions.insert(solutions.end(), col, col + solution_size);
+      descriptors.insert(descriptors.end(), r.descriptor.begin(), r.descriptor.end());
+      fitness.push_back(r.fitness);
+      if (r.fitness > stats.best_offspring) stats.best_offspring = r.fitness;
+    }
+    if (!fitness.empty()) {
+      const auto status = archive_.add(solutions, fitness, descriptors);
+      for (auto s : status) {
+        if (s == archive::InsertStatus::added) ++stats.added;
+        else if (s == archive::InsertStatus::improved) ++stats.improved;
+        else ++stats.rejected;
+      }
+    }
+    context_type ctx = context();
+    std::apply([&](auto&... e) { (e.observe(ctx, batch, results), ...); }, emitters_);
+    stats.evaluations = evaluations_;
+    stats.metrics = metrics();
+    return stats;
+  }
+
+  LoopParams params_;
+  environment_type env_;
+  nn::TeamLayout layout_;
+  archive_type archive_;
+  emitters_type emitters_;
+  parallel::ThreadPool pool_;
+  parallel::Evaluator<environment_type> evaluator_;
+  std::size_t iteration_ = 0;
+  std::size_t evaluations_ = 0;
+};
+
+}  // namespace miqd::algorithm
