@@ -1,0 +1,95 @@
+/**
+ * @file
+ * @brief MJCF text of the Ant robot (Gymnasium Ant-v4 morphology).
+ *
+ * A spherical torso on a free joint with four legs; each leg has a hip (about the vertical
+ * axis) and an ankle hinge, eight motors in all. Geometry, density, joint ranges, gear 150,
+ * the 0.01 contact margin and the 0.01 s RK4 time step follow the Gymnasium v4 model
+ * (Schulman et al., 2016, "High-dimensional continuous control using generalized advantage
+ * estimation", ICLR; Brockman et al., 2016, arXiv:1606.01540).
+ *
+ * Legs 1 and 2 lie on the +y side, legs 3 and 4 on the -y side. The actuator order is
+ * hip_4, ankle_4, hip_1, ankle_1, ..., as in the original model, so that partitions and
+ * policies refer to the same actuator indices. The lower-leg ("ankle") capsules, geoms 4,
+ * 7, 10 and 13, are the feet.
+ */
+#pragma once
+
+#include <string_view>
+
+namespace miqd::env::mujoco::models {
+
+/// @brief The Ant MJCF document (world geom 0 is the floor; 8 actuators).
+inline constexpr std::string_view ant_xml = R"mjcf(<mujoco model="ant">
+  <compiler angle="degree" coordinate="local" inertiafromgeom="true"/>
+  <option timestep="0.01" integrator="RK4"/>
+  <default>
+    <joint limited="true" armature="1" damping="1"/>
+    <geom conaffinity="0" condim="3" density="5.0" friction="1 0.5 0.5" margin="0.01"/>
+    <motor ctrllimited="true" ctrlrange="-1 1"/>
+  </default>
+  <worldbody>
+    <geom name="floor" type="plane" pos="0 0 0" size="40 40 40" conaffinity="1" condim="3"/>
+    <body name="torso" pos="0 0 0.75">
+      <joint name="root" type="free" pos="0 0 0" limited="false" armature="0" damping="0" margin="0.01"/>
+      <geom name="torso_geom" type="sphere" pos="0 0 0" size="0.25"/>
+      <body name="front_left_leg" pos="0 0 0">
+        <geom name="aux_1_geom" type="capsule" fromto="0 0 0 0.2 0.2 0" size="0.08"/>
+        <body name="aux_1" pos="0.2 0.2 0">
+          <joint name="hip_1" type="hinge" axis="0 0 1" pos="0 0 0" range="-30 30"/>
+          <geom name="left_leg_geom" type="capsule" fromto="0 0 0 0.2 0.2 0" size="0.08"/>
+          <body pos="0.2 0.2 0">
+            <joint name="ankle_1" type="hinge" axis="-1 1 0" pos="0 0 0" range="30 70"/>
+            <geom name="left_ankle_geom" type="capsule" fromto="0 0 0 0.4 0.4 0" size="0.08"/>
+          </body>
+        </body>
+      </body>
+      <body name="front_right_leg" pos="0 0 0">
+        <geom name="aux_2_geom" type="capsule" fromto="0 0 0 -0.2 0.2 0" size="0.08"/>
+        <body name="aux_2" pos="-0.2 0.2 0">
+          <joint name="hip_2" type="hinge" axis="0 0 1" pos="0 0 0" range="-30 30"/>
+          <geom name="right_leg_geom" type="capsule" fromto="0 0 0 -0.2 0.2 0" size="0.08"/>
+          <body pos="-0.2 0.2 0">
+            <joint name="ankle_2" type="hinge" axis="1 1 0" pos="0 0 0" range="-70 -30"/>
+            <geom name="right_ankle_geom" type="capsule" fromto="0 0 0 -0.4 0.4 0" size="0.08"/>
+          </body>
+        </body>
+      </body>
+      <body name="back_leg" pos="0 0 0">
+        <geom name="aux_3_geom" type="capsule" fromto="0 0 0 -0.2 -0.2 0" size="0.08"/>
+        <body name="aux_3" pos="-0.2 -0.2 0">
+          <joint name="hip_3" type="hinge" axis="0 0 1" pos="0 0 0" range="-30 30"/>
+          <geom name="back_leg_geom" type="capsule" fromto="0 0 0 -0.2 -0.2 0" size="0.08"/>
+          <body pos="-0.2 -0.2 0">
+            <joint name="ankle_3" type="hinge" axis="-1 1 0" pos="0 0 0" range="-70 -30"/>
+            <geom name="third_ankle_geom" type="capsule" fromto="0 0 0 -0.4 -0.4 0" size="0.08"/>
+          </body>
+        </body>
+      </body>
+      <body name="right_back_leg" pos="0 0 0">
+        <geom name="aux_4_geom" type="capsule" fromto="0 0 0 0.2 -0.2 0" size="0.08"/>
+        <body name="aux_4" pos="0.2 -0.2 0">
+          <joint name="hip_4" type="hinge" axis="0 0 1" pos="0 0 0" range="-30 30"/>
+          <geom name="rightback_leg_geom" type="capsule" fromto="0 0 0 0.2 -0.2 0" size="0.08"/>
+          <body pos="0.2 -0.2 0">
+            <joint name="ankle_4" type="hinge" axis="1 1 0" pos="0 0 0" range="30 70"/>
+            <geom name="fourth_ankle_geom" type="capsule" fromto="0 0 0 0.4 -0.4 0" size="0.08"/>
+          </body>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+  <actuator>
+    <motor joint="hip_4" gear="150"/>
+    <motor joint="ankle_4" gear="150"/>
+    <motor joint="hip_1" gear="150"/>
+    <motor joint="ankle_1" gear="150"/>
+    <motor joint="hip_2" gear="150"/>
+    <motor joint="ankle_2" gear="150"/>
+    <motor joint="hip_3" gear="150"/>
+    <motor joint="ankle_3" gear="150"/>
+  </actuator>
+</mujoco>
+)mjcf";
+
+}  // namespace miqd::env::mujoco::models
