@@ -48,8 +48,8 @@ inline constexpr std::uint32_t checkpoint_version = 1;
 
 /// @brief One named payload of a checkpoint.
 struct CheckpointSection {
-  std::string name;                   ///< unique within the checkpoint, 1..65535 bytes
-  std::vector<std::uint8_t> payload;  ///< opaque content, usually from a BinaryWriter
+  std::string name{};                   ///< unique within the checkpoint, 1..65535 bytes
+  std::vector<std::uint8_t> payload{};  ///< opaque content, usually from a BinaryWriter
 
   /// @brief Equality of name and payload.
   friend bool operator==(const CheckpointSection&, const CheckpointSection&) = default;
@@ -246,9 +246,9 @@ inline Checkpoint read_checkpoint(const std::filesystem::path& path) {
 
 /// @brief What read_latest_checkpoint() found.
 struct LatestCheckpoint {
-  Checkpoint checkpoint;         ///< the sections read
-  std::filesystem::path source;  ///< the file they came from: `path` or `path.prev`
-  std::string fallback_reason;   ///< empty, or why `path` itself was not used
+  Checkpoint checkpoint{};         ///< the sections read
+  std::filesystem::path source{};  ///< the file they came from: `path` or `path.prev`
+  std::string fallback_reason{};   ///< empty, or why `path` itself was not used
 };
 
 /**
