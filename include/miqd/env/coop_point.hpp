@@ -82,7 +82,8 @@ struct CoopPointParams {
  * optimal trajectory moves straight from x(0) to g inside the box.
  *
  * **Observations.** Agent a sees [x of its d coordinates, v of its d coordinates, t / T]
- * (size 2 d + 1), with t the steps since reset and T = episode_length. The global state is
+ * (size 2 d + 1), with t the steps since reset and T = episode_length (t / T exceeds 1
+ * only if a rollout runs longer than episode_length). The global state is
  * [x (N), v (N), t / T] (size 2 N + 1).
  *
  * **Features** (size N): see CoopPointFeature. features() after reset() is phi of the
