@@ -46,7 +46,10 @@ endif()
 # Examples and benchmarks: full vector width on the machine they are built on.
 add_library(miqd_native_flags INTERFACE)
 if(MIQD_NATIVE)
-  target_compile_options(miqd_native_flags INTERFACE -march=native)
+  # GCC 12 reports -Wmaybe-uninitialized inside its own AVX-512 intrinsics headers for
+  # Eigen's vectorised min/max (a false positive in avx512fintrin.h, not in our code).
+  target_compile_options(miqd_native_flags INTERFACE -march=native
+    $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
 endif()
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)

@@ -1,0 +1,294 @@
+// miqd-run: trains a QD-MARL algorithm on a task and writes what a researcher looks at.
+//
+//   miqd-run --task halfcheetah-2x3 --algo map-elites --iterations 60 --out runs/hc
+//
+// Output folder: config.json (as resolved), metrics.csv (one row per iteration),
+// checkpoint.bin (+ checkpoint.bin.prev), archive.png (Figure-4-style heatmap) and
+// curves.png (QD-score, coverage, max fitness). `--resume` continues a killed run from its
+// last checkpoint, exactly as if it had not stopped.
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <unistd.h>
+#include <vector>
+
+#include <miqd/algorithm/map_elites.hpp>
+#include <miqd/archive/cvt.hpp>
+#include <miqd/archive/grid.hpp>
+#include <miqd/env/coop_point.hpp>
+#include <miqd/io/checkpoint.hpp>
+#ifdef MIQD_HAS_MUJOCO
+#include <miqd/env/mujoco/mamujoco.hpp>
+#endif
+
+#include "run/config.hpp"
+#include "run/output.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using run::Config;
+using run::UsageError;
+
+const std::vector<std::string> kAlgorithms = {"map-elites"};
+constexpr const char* kCheapTask = "coop-point";
+
+std::vector<std::string> task_list() {
+  std::vector<std::string> names;
+#ifdef MIQD_HAS_MUJOCO
+  for (auto n : miqd::env::mujoco::task_names()) names.emplace_back(n);
+#endif
+  names.emplace_back(kCheapTask);
+  return names;
+}
+
+std::string joined(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
+  return s;
+}
+
+void print_help() {
+  std::printf(
+      "usage: miqd-run [--flag value ...]\n\n"
+      "Trains a quality-diversity multi-agent algorithm and writes config.json, metrics.csv,\n"
+      "checkpoint.bin, archive.png and curves.png into the output folder.\n\nflags:\n");
+  for (const auto& [k, help] : run::keys()) std::printf("  --%-18s %s\n", k.c_str(), help.c_str());
+  std::printf("  --%-18s %s\n", "config FILE", "JSON object with the keys above (flags win)");
+  std::printf("  --%-18s %s\n", "resume", "continue the run in --out from its last checkpoint");
+  std::printf("  --%-18s %s\n", "list", "list tasks and algorithms");
+  std::printf("  --%-18s %s\n", "help", "this text");
+}
+
+Config parse(int argc, char** argv, bool& list, bool& help) {
+  Config c;
+  std::vector<std::pair<std::string, std::string>> flags;
+  std::string config_file;
+  for (int i = 1; i < argc; ++i) {
+    std::string a = argv[i];
+    if (a.rfind("--", 0) != 0) throw UsageError("unexpected argument '" + a + "' (flags start with --)");
+    a = a.substr(2);
+    if (a == "help") { help = true; continue; }
+    if (a == "list") { list = true; continue; }
+    if (a == "resume") { c.resume = true; continue; }
+    std::string value;
+    if (const auto eq = a.find('='); eq != std::string::npos) {
+      value = a.substr(eq + 1);
+      a = a.substr(0, eq);
+    } else {
+      if (i + 1 >= argc) throw UsageError("--" + a + " needs a value");
+      value = argv[++i];
+    }
+    if (a == "config") config_file = value;
+    else flags.emplace_back(a, value);
+  }
+  if (!config_file.empty()) run::load_file(c, config_file);
+  for (const auto& [k, v] : flags) run::set(c, k, v);
+  const auto tasks = task_list();
+  if (std::find(tasks.begin(), tasks.end(), c.task) == tasks.end())
+    throw UsageError("unknown task '" + c.task + "'; accepted: " + joined(tasks));
+  if (std::find(kAlgorithms.begin(), kAlgorithms.end(), c.algo) == kAlgorithms.end())
+    throw UsageError("unknown algorithm '" + c.algo + "'; accepted: " + joined(kAlgorithms));
+  return c;
+}
+
+/// The keys that must agree between a checkpoint and a resumed run.
+std::string identity(const Config& c) {
+  std::ostringstream o;
+  o << c.task << '|' << c.algo << '|' << c.seed << '|' << c.batch << '|' << c.init_teams << '|'
+    << c.episode_length << '|' << c.archive;
+  return o.str();
+}
+
+/// One terminal line, rewritten in place on a TTY, printed every 10% otherwise.
+class Progress {
+ public:
+  explicit Progress(std::size_t total) : total_(total), tty_(isatty(fileno(stderr))) {}
+  void update(std::size_t done, double seconds, const miqd::archive::Metrics& m) {
+    const double frac = total_ ? static_cast<double>(done) / static_cast<double>(total_) : 1.0;
+    const int decile = static_cast<int>(frac * 10);
+    if (!tty_ && decile == last_decile_ && done != total_) return;
+    last_decile_ = decile;
+    const double eta = done ? seconds / static_cast<double>(done) * static_cast<double>(total_ - done) : 0;
+    const int width = 24, filled = static_cast<int>(frac * width);
+    std::string bar(static_cast<std::size_t>(filled), '#');
+    bar.resize(width, '.');
+    std::fprintf(stderr, "%s[%s] %3.0f%% %zu/%zu  %5.0fs, ETA %5.0fs  qd=%.5g cov=%.3f max=%.5g%s",
+                 tty_ ? "\r" : "", bar.c_str(), 100 * frac, done, total_, seconds, eta,
+                 m.qd_score, m.coverage, m.max_fitness, tty_ ? "" : "\n");
+    std::fflush(stderr);
+  }
+  void finish() { if (tty_) std::fprintf(stderr, "\n"); }
+
+ private:
+  std::size_t total_;
+  bool tty_;
+  int last_decile_ = -1;
+};
+
+/// Fitness offset so that every elite adds positively to the QD-score: minus the lowest
+/// return we expect. MaMuJoCo: per-step offsets as QDax uses for these robots (HalfCheetah
+/// 9.231, Ant 3.24, Walker2d 1.413, Humanoid 0) times the episode length; the cheap task:
+/// its exact lower bound, -(s + c) per coordinate and step.
+double fitness_offset(const Config& c) {
+  const double T = static_cast<double>(c.episode_length);
+  if (c.task == kCheapTask) {
+    const miqd::env::CoopPointParams p;
+    return -(p.step_size + p.action_cost) * static_cast<double>(p.num_agents * p.dims_per_agent) * T;
+  }
+  if (c.task.rfind("halfcheetah", 0) == 0) return -9.231 * T;
+  if (c.task.rfind("ant", 0) == 0) return -3.24 * T;
+  if (c.task.rfind("walker2d", 0) == 0) return -1.413 * T;
+  return 0.0;
+}
+
+template <class Algo>
+int drive(Algo& algo, const Config& cfg, const std::vector<int>& picture_bins,
+          const std::vector<std::string>& axis_names) {
+  const fs::path out = cfg.out;
+  const fs::path checkpoint_path = out / "checkpoint.bin";
+  std::vector<run::Row> rows;
+  double seconds_before = 0;
+
+  if (cfg.resume) {
+    auto latest = miqd::io::read_latest_checkpoint(checkpoint_path);
+    if (!latest.fallback_reason.empty())
+      std::fprintf(stderr, "miqd-run: %s; resuming from %s\n", latest.fallback_reason.c_str(),
+                   latest.source.c_str());
+    auto meta = latest.checkpoint.reader("run");
+    const std::string saved = meta.get_string();
+    if (saved != identity(cfg))
+      throw UsageError("--resume: the checkpoint in '" + out.string() + "' belongs to a different run (" +
+                       saved + ") than this one (" + identity(cfg) + ")");
+    auto history = latest.checkpoint.reader("metrics");
+    rows = run::get_rows(history);
+    const auto& loop_bytes = latest.checkpoint.get("loop");
+    std::istringstream state(std::string(loop_bytes.begin(), loop_bytes.end()));
+    algo.load(state);
+    rows.resize(std::min<std::size_t>(rows.size(), algo.iteration() + 1));
+    if (!rows.empty()) seconds_before = rows.back().seconds;
+    std::fprintf(stderr, "miqd-run: resumed at iteration %zu (%zu evaluations)\n", algo.iteration(),
+                 algo.evaluations());
+  } else {
+    fs::create_directories(out);
+    if (fs::exists(checkpoint_path))
+      throw UsageError("'" + out.string() + "' already holds a run (checkpoint.bin); use --resume or another --out");
+    std::ofstream(out / "config.json") << run::to_json(cfg);
+  }
+
+  auto save_checkpoint = [&] {
+    miqd::io::Checkpoint ck;
+    miqd::io::BinaryWriter meta;
+    meta.put_string(identity(cfg));
+    ck.set("run", meta.take());
+    miqd::io::BinaryWriter history;
+    run::put_rows(history, rows);
+    ck.set("metrics", history.take());
+    std::ostringstream state;
+    algo.save(state);
+    const std::string s = state.str();
+    ck.set("loop", std::vector<std::uint8_t>(s.begin(), s.end()));
+    miqd::io::write_checkpoint(checkpoint_path, ck);
+  };
+  const std::string title = cfg.algo + " on " + cfg.task;
+  auto write_pictures = [&] {
+    run::write_metrics_csv(out / "metrics.csv", rows);
+    run::write_curves(out / "curves.png", rows, title);
+    run::write_archive_png(out / "archive.png", algo.archive(), picture_bins, title, axis_names);
+  };
+
+  const auto start = std::chrono::steady_clock::now();
+  auto elapsed = [&] {
+    return seconds_before + std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  };
+  if (!cfg.resume) {
+    std::fprintf(stderr, "miqd-run: %s on %s, %zu random teams, then %zu iterations of %zu\n",
+                 cfg.algo.c_str(), cfg.task.c_str(), cfg.init_teams, cfg.iterations, cfg.batch);
+    rows.push_back(run::to_row(algo.initialise(), elapsed()));
+  }
+  Progress progress(cfg.iterations);
+  progress.update(algo.iteration(), elapsed(), algo.metrics());
+  while (algo.iteration() < cfg.iterations) {
+    rows.push_back(run::to_row(algo.step(), elapsed()));
+    progress.update(algo.iteration(), elapsed(), algo.metrics());
+    if (cfg.checkpoint_every && algo.iteration() % cfg.checkpoint_every == 0) {
+      save_checkpoint();
+      run::write_metrics_csv(out / "metrics.csv", rows);
+    }
+  }
+  progress.finish();
+  save_checkpoint();
+  write_pictures();
+  const auto m = algo.metrics();
+  std::printf("done: %zu iterations, %zu evaluations, QD-score %.6g, coverage %.4f, max fitness %.6g\n",
+              algo.iteration(), algo.evaluations(), m.qd_score, m.coverage, m.max_fitness);
+  std::printf("wrote %s/{config.json,metrics.csv,checkpoint.bin,archive.png,curves.png}\n",
+              out.c_str());
+  return 0;
+}
+
+template <class Env>
+int run_task(const Config& cfg, Env env, const std::vector<std::string>& axis_names) {
+  const std::size_t dims = env.feature_size();
+  const auto shape = run::parse_archive(cfg.archive, dims);
+  miqd::algorithm::LoopParams params;
+  params.batch_size = cfg.batch;
+  params.init_teams = cfg.init_teams;
+  params.threads = cfg.threads;
+  params.seed = cfg.seed;
+  params.fitness_offset = fitness_offset(cfg);
+  params.rollout.episode_length = cfg.episode_length;
+
+  if (shape.cvt) {
+    // Pictures of a CVT archive: its elites binned on 32 bins per dimension (2-D), 8 (4-D).
+    std::vector<int> bins(dims, dims <= 2 ? 32 : 8);
+    miqd::archive::Cvt archive({.num_cells = shape.cells[0], .dims = dims,
+                                .num_samples = std::max<std::size_t>(50000, 20 * shape.cells[0]),
+                                .seed = cfg.seed}, 1);
+    miqd::algorithm::MapElitesMA<Env, miqd::archive::Cvt> algo(params, std::move(env), std::move(archive));
+    return drive(algo, cfg, bins, axis_names);
+  }
+  std::vector<int> bins(shape.cells.begin(), shape.cells.end());
+  miqd::archive::Grid archive({.cells_per_dim = shape.cells}, 1);
+  miqd::algorithm::MapElitesMA<Env, miqd::archive::Grid> algo(params, std::move(env), std::move(archive));
+  return drive(algo, cfg, bins, axis_names);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    bool list = false, help = false;
+    const Config cfg = parse(argc, argv, list, help);
+    if (help) { print_help(); return 0; }
+    if (list) {
+      std::printf("tasks: %s\nalgorithms: %s\n", joined(task_list()).c_str(), joined(kAlgorithms).c_str());
+      return 0;
+    }
+    if (cfg.task == kCheapTask) {
+      miqd::env::CoopPointParams p;
+      p.episode_length = cfg.episode_length;
+      return run_task(cfg, miqd::env::CoopPoint(p), {"mean x0", "mean x1"});
+    }
+#ifdef MIQD_HAS_MUJOCO
+    miqd::env::mujoco::TaskOptions options;
+    options.episode_length = cfg.episode_length;
+    auto env = miqd::env::mujoco::make_task(cfg.task, options);
+    std::vector<std::string> feet;
+    for (std::size_t k = 0; k < env.feature_size(); ++k) feet.push_back("foot " + std::to_string(k) + " contact");
+    return run_task(cfg, std::move(env), feet);
+#else
+    throw UsageError("this build has no MuJoCo; only --task coop-point is available");
+#endif
+  } catch (const UsageError& e) {
+    std::fprintf(stderr, "miqd-run: %s\n(try --help)\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "miqd-run: error: %s\n", e.what());
+    return 1;
+  }
+}
