@@ -2,6 +2,7 @@
 
 #include <miqd/rl/twin_critic.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -46,13 +47,25 @@ TEST_CASE("TwinCritic: online and target values match single-sample recomputatio
   miqd::Rng rng(miqd::test::seed());
   TwinCritic<float> critic(3, 2, tiny(2), rng);
   CHECK(critic.input_size() == 7);
-  // Make the targets differ from the heads so that min_j picks both heads somewhere.
-  for (std::size_t j = 0; j < 2; ++j) {
-    auto p = critic.target_head(j).parameters();
-    for (Eigen::Index i = 0; i < p.size(); ++i) p(i) += static_cast<float>(rng.uniform(-1.0, 1.0));
-  }
   const auto s = random_matrix<float>(3, 40, rng), u = random_matrix<float>(2, 40, rng),
              d = random_matrix<float>(2, 40, rng);
+  // Make the targets differ from the heads, and make min_j pick each head on about half the
+  // samples: Q'_1 is centred on its median over the batch and Q'_2 = -Q'_1.
+  {
+    auto& t1 = critic.target_head(0);
+    for (auto& x : t1.parameters()) x += static_cast<float>(rng.uniform(-0.5, 0.5));
+    std::vector<float> v;
+    for (Eigen::Index i = 0; i < 40; ++i) {
+      v.push_back(single_q<float>(t1, s.col(i), u.col(i), d.col(i)));
+    }
+    std::nth_element(v.begin(), v.begin() + 20, v.end());
+    const std::size_t last = t1.layout().num_layers() - 1;
+    t1.bias(last)(0) -= v[20] - 1e-3f;
+    auto& t2 = critic.target_head(1);
+    t2.set_parameters(t1.parameter_span());
+    t2.weight(last) *= -1.0f;
+    t2.bias(last) *= -1.0f;
+  }
   MatrixX<float> q1(1, 40), q2(1, 40), qmin(1, 40);
   critic.q_values(s, u, d, q1, q2);
   critic.target_min_q(s, u, d, qmin);

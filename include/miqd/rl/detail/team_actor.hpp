@@ -1,0 +1,165 @@
+// SPDX-License-Identifier: MIT
+/**
+ * @file
+ * @brief Batched forward and backward passes of a team of per-agent actors stored in one
+ * flat vector, and the MATD3 actor step shared by the greedy actor and the PG operator.
+ */
+#pragma once
+
+#include <concepts>
+#include <cstddef>
+#include <memory>
+#include <span>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include <miqd/core/eigen.hpp>
+#include <miqd/core/error.hpp>
+#include <miqd/nn/layout.hpp>
+#include <miqd/nn/mlp.hpp>
+#include <miqd/rl/replay_buffer.hpp>
+#include <miqd/rl/twin_critic.hpp>
+
+namespace miqd::rl::detail {
+
+// Where each agent lives: its actor's layout, its slice of the flat team vector, and its
+// rows in the concatenated observation and action columns. Agents follow one another
+// without padding, in agent order, in all three.
+struct TeamShape {
+  std::vector<nn::MlpLayout> agents;
+  std::vector<std::size_t> param_offset;  // num_agents + 1 boundaries
+  std::vector<std::size_t> obs_offset;    // num_agents + 1 boundaries
+  std::vector<std::size_t> act_offset;    // num_agents + 1 boundaries
+
+  explicit TeamShape(std::vector<nn::MlpLayout> layouts) : agents(std::move(layouts)) {
+    if (agents.empty()) throw ConfigError("team: at least one agent is needed");
+    param_offset.push_back(0);
+    obs_offset.push_back(0);
+    act_offset.push_back(0);
+    for (const auto& l : agents) {
+      param_offset.push_back(param_offset.back() + l.num_parameters());
+      obs_offset.push_back(obs_offset.back() + l.input_size());
+      act_offset.push_back(act_offset.back() + l.output_size());
+    }
+  }
+  // Any team layout exposing num_agents() and agent(i) -> const nn::MlpLayout& (such as
+  // nn::TeamLayout); the offsets are recomputed from the agents' sizes.
+  template <class L>
+    requires requires(const L& l, std::size_t i) {
+      { l.num_agents() } -> std::convertible_to<std::size_t>;
+      { l.agent(i) } -> std::convertible_to<const nn::MlpLayout&>;
+    }
+  static TeamShape from(const L& l) {
+    std::vector<nn::MlpLayout> v;
+    for (std::size_t i = 0; i < l.num_agents(); ++i) v.push_back(l.agent(i));
+    return TeamShape(std::move(v));
+  }
+
+  [[nodiscard]] std::size_t num_agents() const noexcept { return agents.size(); }
+  [[nodiscard]] std::size_t num_parameters() const noexcept { return param_offset.back(); }
+  [[nodiscard]] std::size_t observation_size() const noexcept { return obs_offset.back(); }
+  [[nodiscard]] std::size_t action_size() const noexcept { return act_offset.back(); }
+};
+
+// Non-owning batched view of a team: agent a's actor reads params[param_offset[a], ...).
+// Each object owns the per-agent workspaces, so give each thread its own.
+template <class T>
+class TeamBatchActor {
+ public:
+  TeamBatchActor(std::shared_ptr<const TeamShape> shape, std::span<const T> params)
+      : shape_(std::move(shape)) {
+    miqd::detail::check_size("team actor: parameters", params.size(), shape_->num_parameters());
+    views_.reserve(shape_->num_agents());
+    for (std::size_t a = 0; a < shape_->num_agents(); ++a) {
+      views_.emplace_back(shape_->agents[a],
+                          params.subspan(shape_->param_offset[a],
+                                         shape_->agents[a].num_parameters()));
+    }
+  }
+
+  [[nodiscard]] const TeamShape& shape() const noexcept { return *shape_; }
+
+  void rebind(std::span<const T> params) {
+    miqd::detail::check_size("team actor: parameters", params.size(), shape_->num_parameters());
+    for (std::size_t a = 0; a < views_.size(); ++a) {
+      views_[a].rebind(params.subspan(shape_->param_offset[a], shape_->agents[a].num_parameters()));
+    }
+  }
+
+  // actions (A x n) = [pi_1(o_1); ...; pi_N(o_N)] for observations (O x n); the activations
+  // are kept for backward().
+  void forward(const Eigen::Ref<const MatrixX<T>>& obs, Eigen::Ref<MatrixX<T>> actions) {
+    if (static_cast<std::size_t>(obs.rows()) != shape_->observation_size() ||
+        static_cast<std::size_t>(actions.rows()) != shape_->action_size() ||
+        actions.cols() != obs.cols()) {
+      throw DimensionError("team actor: observations " + std::to_string(obs.rows()) + "x" +
+                           std::to_string(obs.cols()) + " and actions " +
+                           std::to_string(actions.rows()) + "x" + std::to_string(actions.cols()) +
+                           " do not match the team (" + std::to_string(shape_->observation_size()) +
+                           " observation rows, " + std::to_string(shape_->action_size()) +
+                           " action rows)");
+    }
+    for (std::size_t a = 0; a < views_.size(); ++a) {
+      const auto o0 = static_cast<Eigen::Index>(shape_->obs_offset[a]);
+      const auto on = static_cast<Eigen::Index>(shape_->agents[a].input_size());
+      const auto a0 = static_cast<Eigen::Index>(shape_->act_offset[a]);
+      const auto an = static_cast<Eigen::Index>(shape_->agents[a].output_size());
+      actions.middleRows(a0, an) = views_[a].forward_batch(obs.middleRows(o0, on));
+    }
+  }
+
+  // grad (flat team vector) = dL/dtheta for dL/du (A x n) of the last forward().
+  void backward(const Eigen::Ref<const MatrixX<T>>& dl_du, std::span<T> grad) {
+    miqd::detail::check_size("team actor: gradient", grad.size(), shape_->num_parameters());
+    for (std::size_t a = 0; a < views_.size(); ++a) {
+      const auto a0 = static_cast<Eigen::Index>(shape_->act_offset[a]);
+      const auto an = static_cast<Eigen::Index>(shape_->agents[a].output_size());
+      views_[a].backward(dl_du.middleRows(a0, an),
+                         grad.subspan(shape_->param_offset[a], shape_->agents[a].num_parameters()));
+    }
+  }
+
+ private:
+  std::shared_ptr<const TeamShape> shape_;  // shared, so that owners stay movable
+  std::vector<nn::ConstMlpView<T>> views_;
+};
+
+// Buffers of one MATD3 actor step, reused across steps.
+template <class T>
+struct ActorStepWorkspace {
+  MatrixX<T> actions, dq_du;
+  VectorX<T> grad;
+};
+
+// One deterministic-policy-gradient step of every agent of a team (MATD3; paper eq. 9):
+// u = [pi_1(o_1); ...; pi_N(o_N)] from the current actors, g = dQ_1(s, u, d)/du, and each
+// agent's actor descends L = -(1/n) sum_i Q_1(s_i, u_i, d_i) through its own slice of g.
+// The other agents' actions are their own actors' outputs, held fixed for agent a's
+// gradient: the product rule makes the joint gradient exactly the per-agent ones stacked,
+// and Adam is element-wise, so one Adam over the flat vector equals one per agent.
+// Returns the batch mean of Q_1 before the step.
+template <class T, class Optimiser>
+double team_actor_step(TeamBatchActor<T>& actor, CriticActionGradient<T>& critic_grad,
+                       const Batch<T>& batch, const Eigen::Ref<const MatrixX<T>>& d,
+                       std::span<T> params, Optimiser& opt, ActorStepWorkspace<T>& ws,
+                       std::size_t action_size) {
+  const auto n = batch.observations.cols();
+  if (ws.actions.cols() != n) {
+    ws.actions.resize(static_cast<Eigen::Index>(action_size), n);
+    ws.dq_du.resize(static_cast<Eigen::Index>(action_size), n);
+  }
+  if (static_cast<std::size_t>(ws.grad.size()) != params.size()) {
+    ws.grad.resize(static_cast<Eigen::Index>(params.size()));
+  }
+  actor.forward(batch.observations, ws.actions);
+  const double mean_q = critic_grad.compute(batch.states, ws.actions, d, ws.dq_du);
+  ws.dq_du *= T(-1) / static_cast<T>(n);  // dL/du
+  actor.backward(ws.dq_du, std::span<T>(ws.grad.data(), params.size()));
+  opt.step(params, std::span<const T>(ws.grad.data(), params.size()));
+  return mean_q;
+}
+
+}  // namespace miqd::rl::detail

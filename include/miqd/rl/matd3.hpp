@@ -1,0 +1,196 @@
+// SPDX-License-Identifier: MIT
+/**
+ * @file
+ * @brief rl::Matd3: a twin centralised critic and a greedy team actor trained together
+ * from a replay buffer (MATD3), as PGA-ME trains its critic before each iteration's
+ * policy-gradient variation.
+ */
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include <miqd/core/eigen.hpp>
+#include <miqd/core/error.hpp>
+#include <miqd/core/rng.hpp>
+#include <miqd/nn/layout.hpp>
+#include <miqd/rl/greedy_actor.hpp>
+#include <miqd/rl/replay_buffer.hpp>
+#include <miqd/rl/target_values.hpp>
+#include <miqd/rl/twin_critic.hpp>
+
+namespace miqd::rl {
+
+/// @brief Hyper-parameters of Matd3; the defaults are QDax PGA-ME's (TD3 settings).
+struct Matd3Params {
+  TwinCriticParams critic;           ///< the critic (256-256 ReLU, lr 3e-4, gamma 0.99, tau 0.005)
+  GreedyActorParams actor;           ///< the greedy actor (lr 3e-4, tau 0.005)
+  TargetSmoothingParams smoothing;   ///< target policy smoothing (0.2, clipped to 0.5)
+  std::size_t batch_size = 256;      ///< transitions per step
+  std::size_t policy_delay = 2;      ///< one actor step every `policy_delay` critic steps
+  /**
+   * Soft-update the target critic after every critic step (QDax PGA-ME) rather than only
+   * with the delayed actor step (the TD3 paper). The target actors always follow the actor
+   * steps.
+   */
+  bool critic_target_every_step = true;
+};
+
+/// @brief What one Matd3::train call did.
+struct Matd3Stats {
+  std::size_t critic_steps = 0;  ///< critic updates made
+  std::size_t actor_steps = 0;   ///< actor updates made
+  double critic_loss = 0.0;      ///< mean TD loss over the critic steps (sum of both heads)
+  double actor_q = 0.0;          ///< mean of batch-mean Q_1 over the actor steps
+};
+
+/**
+ * @brief MATD3 on a replay buffer: clipped double-Q TD learning of a centralised twin
+ * critic, delayed deterministic policy gradients for every agent's actor, target policy
+ * smoothing and Polyak-averaged targets.
+ *
+ * @code{.cpp}
+ * miqd::rl::Matd3<> td3(state_size, agent_layouts, {}, rng);
+ * td3.train(buffer, 300, rng);               // PGA-ME: 300 critic steps per iteration
+ * auto greedy = td3.actor().parameters();    // inject as an offspring
+ * // td3.critic() drives variation::PolicyGradient
+ * @endcode
+ *
+ * Each step draws `batch_size` transitions uniformly, computes
+ * y = r + gamma (1 - done) min_j Q'_j(s', clip(pi'(o') + clip(eps, +-c), -1, 1)) and takes
+ * one Adam step of both critic heads on the squared TD errors; every `policy_delay`-th
+ * step also takes one actor step of the greedy team on -Q_1(s, pi(o)) and soft-updates the
+ * target actors (and the target critic, see Matd3Params::critic_target_every_step).
+ * References: Fujimoto et al., 2018 (TD3); Ackermann et al., 2019 (MATD3); Nilsson &
+ * Cully, 2021 (PGA-ME), whose QDax implementation fixes the defaults.
+ *
+ * For other Bellman targets (a conditioned critic, intrinsic rewards, MIQD's neighbour
+ * maximum) use critic_step() with your own TargetValueProvider and conditioning.
+ *
+ * @tparam T scalar type.
+ */
+template <class T = Scalar>
+class Matd3 {
+ public:
+  /**
+   * @brief A fresh critic and greedy actor.
+   * @param state_size size of the global state s.
+   * @param agent_layouts each agent's actor layout, in agent order.
+   * @param params hyper-parameters.
+   * @param rng stream for the initial weights (critic first, then actors).
+   * @throws ConfigError on an invalid parameter.
+   */
+  Matd3(std::size_t state_size, std::vector<nn::MlpLayout> agent_layouts, Matd3Params params,
+        Rng& rng)
+      : params_(validated(std::move(params))),
+        critic_(state_size, action_size_of(agent_layouts), params_.critic, rng),
+        actor_(agent_layouts, params_.actor, rng),
+        targets_(std::move(agent_layouts), actor_.target_parameters(), params_.smoothing) {}
+
+  Matd3(const Matd3&) = delete;             ///< the target provider views the actor
+  Matd3& operator=(const Matd3&) = delete;  ///< the target provider views the actor
+
+  /// The hyper-parameters.
+  [[nodiscard]] const Matd3Params& params() const noexcept { return params_; }
+  /// The twin critic.
+  [[nodiscard]] TwinCritic<T>& critic() noexcept { return critic_; }
+  /// The twin critic (read-only).
+  [[nodiscard]] const TwinCritic<T>& critic() const noexcept { return critic_; }
+  /// The greedy team actor.
+  [[nodiscard]] GreedyTeamActor<T>& actor() noexcept { return actor_; }
+  /// The greedy team actor (read-only).
+  [[nodiscard]] const GreedyTeamActor<T>& actor() const noexcept { return actor_; }
+  /// Total critic steps taken so far.
+  [[nodiscard]] std::uint64_t steps() const noexcept { return steps_; }
+
+  /**
+   * @brief `steps` MATD3 steps on batches drawn from `buffer`.
+   * @param buffer the replay buffer (its layout must match the critic and the actors).
+   * @param steps number of critic steps.
+   * @param rng stream for batch sampling and smoothing noise.
+   * @return losses and counts of this call.
+   * @throws ConfigError when the buffer is empty.
+   * @throws DimensionError when the buffer's layout does not match.
+   */
+  Matd3Stats train(const ReplayBuffer<T>& buffer, std::size_t steps, Rng& rng) {
+    const auto& l = buffer.layout();
+    if (l.state_size != critic_.state_size() || l.action_size != critic_.action_size() ||
+        l.observation_size != actor_.observation_size()) {
+      throw DimensionError("Matd3::train: buffer layout (state " + std::to_string(l.state_size) +
+                           ", observations " + std::to_string(l.observation_size) +
+                           ", actions " + std::to_string(l.action_size) +
+                           ") does not match the critic and actors");
+    }
+    Matd3Stats stats;
+    const MatrixX<T> none;
+    for (std::size_t k = 0; k < steps; ++k) {
+      buffer.sample(batch_, params_.batch_size, rng);
+      stats.critic_loss += critic_step(batch_, none, batch_.rewards, targets_, rng);
+      ++stats.critic_steps;
+      const bool actor_turn = (++steps_ % params_.policy_delay) == 0;
+      if (params_.critic_target_every_step || actor_turn) critic_.soft_update_targets();
+      if (actor_turn) {
+        stats.actor_q += actor_.update(critic_, batch_, none);
+        actor_.soft_update_target();
+        ++stats.actor_steps;
+      }
+    }
+    if (stats.critic_steps > 0) stats.critic_loss /= static_cast<double>(stats.critic_steps);
+    if (stats.actor_steps > 0) stats.actor_q /= static_cast<double>(stats.actor_steps);
+    return stats;
+  }
+
+  /**
+   * @brief One critic update with any target value provider: y = r + gamma (1 - done) V(s')
+   * and one Adam step (no target update).
+   * @tparam P a TargetValueProvider.
+   * @param batch the batch.
+   * @param d conditioning for both Q(s, u, d) and V(s'), conditioning_size x n (empty for
+   *        a plain critic).
+   * @param rewards the rewards to use, 1 x n (batch.rewards, or relabelled / with an
+   *        intrinsic term added).
+   * @param provider computes V(s').
+   * @param rng stream passed to the provider.
+   * @return the TD loss before the step.
+   */
+  template <class P>
+    requires TargetValueProvider<P, T>
+  double critic_step(const Batch<T>& batch, const Eigen::Ref<const MatrixX<T>>& d,
+                     const Eigen::Ref<const MatrixX<T>>& rewards, P& provider, Rng& rng) {
+    const auto n = batch.actions.cols();
+    next_values_.resize(1, n);
+    y_.resize(1, n);
+    provider.next_values(critic_, batch, d, rng, next_values_);
+    critic_.compute_targets(rewards, batch.dones, next_values_, y_);
+    return critic_.update(batch.states, batch.actions, d, y_);
+  }
+
+ private:
+  static Matd3Params validated(Matd3Params p) {
+    if (p.batch_size == 0 || p.policy_delay == 0) {
+      throw ConfigError("Matd3: batch_size and policy_delay must be positive, got " +
+                        std::to_string(p.batch_size) + " and " + std::to_string(p.policy_delay));
+    }
+    return p;
+  }
+  static std::size_t action_size_of(const std::vector<nn::MlpLayout>& layouts) {
+    std::size_t a = 0;
+    for (const auto& l : layouts) a += l.output_size();
+    return a;
+  }
+
+  Matd3Params params_;
+  TwinCritic<T> critic_;
+  GreedyTeamActor<T> actor_;
+  TargetActorValues<T> targets_;  // views actor_'s target parameters
+  Batch<T> batch_;
+  MatrixX<T> next_values_, y_;
+  std::uint64_t steps_ = 0;
+};
+
+}  // namespace miqd::rl
