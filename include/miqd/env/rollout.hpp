@@ -11,6 +11,7 @@
 #include <limits>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <miqd/core/error.hpp>
@@ -277,8 +278,9 @@ EpisodeResult evaluate(P& policy, E& env, Rng& rng, const RolloutOptions& option
     // Policies that know their sizes are checked up front: a mismatch is a wiring bug,
     // better reported before the episode than as garbage actions.
     if constexpr (requires(const P& p, std::size_t k) { p.action_size(k); }) {
-      miqd::detail::check_size(("evaluate: policy action size of agent " + std::to_string(i)).c_str(),
-                         static_cast<std::size_t>(policy.action_size(i)), tr.action_sizes[i]);
+      miqd::detail::check_size(
+          ("evaluate: policy action size of agent " + std::to_string(i)).c_str(),
+          static_cast<std::size_t>(policy.action_size(i)), tr.action_sizes[i]);
     }
     if constexpr (requires(const P& p, std::size_t k) { p.observation_size(k); }) {
       miqd::detail::check_size(
@@ -308,7 +310,10 @@ EpisodeResult evaluate(P& policy, E& env, Rng& rng, const RolloutOptions& option
   };
 
   env.reset(rng);
-  if (std::string why = detail::check_outputs(env, "after reset", static_cast<std::size_t>(-1)); !why.empty()) fail(why);
+  constexpr auto no_step = static_cast<std::size_t>(-1);
+  if (std::string why = detail::check_outputs(env, "after reset", no_step); !why.empty()) {
+    fail(std::move(why));
+  }
 
   for (std::size_t t = 0; result.valid && t < length; ++t) {
     std::size_t offset = 0;
@@ -354,7 +359,7 @@ EpisodeResult evaluate(P& policy, E& env, Rng& rng, const RolloutOptions& option
     }
     if (std::string why = detail::check_outputs(env, "after step", t);
         !why.empty()) {
-      fail(why);
+      fail(std::move(why));
       break;
     }
 
