@@ -5,7 +5,7 @@
  *
  * The format is deliberately plain so that any tool (pandas, R, gnuplot, a spreadsheet)
  * reads it: a header row of column names, then rows of numbers separated by commas, lines
- * ended by '\n', no quoting (column names may not contain commas, quotes or line breaks).
+ * ended by '\\n', no quoting (column names may not contain commas, quotes or line breaks).
  * Numbers are written with std::to_chars in their shortest form that reads back to the
  * identical double ("0.1", "812", "1e-300"), so nothing is lost to printing; NaN is written
  * "nan" and infinities "inf" / "-inf"; an empty field reads as NaN.
@@ -121,7 +121,7 @@ struct CsvTable {
  * @brief Parses CSV text in the format of the file comment.
  * @param text  the content.
  * @param name  how the data is named in error messages (the file name).
- * @return the table. A last line without its '\n' (a write cut short) is dropped and
+ * @return the table. A last line without its '\\n' (a write cut short) is dropped and
  *         flagged in CsvTable::partial_last_line.
  * @throws miqd::FormatError "<name>:<line>: <defect>" for a missing header, a row with the
  *         wrong number of fields or a field that is not a number.

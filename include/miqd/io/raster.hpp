@@ -1,7 +1,7 @@
 /**
  * @file
  * @brief A tiny raster toolkit: rectangles, lines and text in a built-in 5 x 7 bitmap font,
- * plus the number formatting and tick placement shared by the plots.
+ * plus the tick placement shared by the plots (number labels: io/format.hpp).
  *
  * Everything draws into a miqd::io::Image and clips at its border, so callers may draw
  * shapes that cross the edge. The font covers printable ASCII (32..126); its glyphs were
@@ -11,6 +11,7 @@
  */
 #pragma once
 
+#include <miqd/io/format.hpp>
 #include <miqd/io/image.hpp>
 
 #include <algorithm>
@@ -274,28 +275,6 @@ inline void draw_text_vertical(Image& img, int x, int y, std::string_view text, 
           fill_rect(img, left + row * s, bottom - u0 - (col + 1) * s + 1, s, s, color);
     u0 += glyph_advance * s;
   }
-}
-
-/**
- * @brief Formats a number for a label: whole numbers below 10^7 in full ("812",
- * "20000"), others with at most `significant` significant digits and no trailing zeros,
- * in exponent notation only for large or small magnitudes ("0.31", "1.235e+07",
- * "-4.5e-05"); "nan", "inf" and "-inf" for non-finite values.
- * @param value the number. @param significant digits kept (1..17).
- * @return the label text.
- */
-inline std::string format_number(double value, int significant = 4) {
-  if (std::isnan(value)) return "nan";
-  if (std::isinf(value)) return value > 0 ? "inf" : "-inf";
-  if (value == 0.0) return "0";  // also turns -0 into "0"
-  char buf[40];
-  // Whole numbers below ten million read better in full than as "1e+04".
-  if (std::abs(value) < 1e7 && value == std::round(value)) {
-    std::snprintf(buf, sizeof buf, "%.0f", value);
-    return buf;
-  }
-  std::snprintf(buf, sizeof buf, "%.*g", std::clamp(significant, 1, 17), value);
-  return buf;
 }
 
 /**
