@@ -29,15 +29,16 @@ MatrixX<T> random_matrix(Eigen::Index r, Eigen::Index c, miqd::Rng& rng, double 
 }
 
 // Two agents; agent 0 observes 3 values and acts in 1-D, agent 1 observes 2 and acts in 2-D.
-std::vector<MlpLayout> small_team(Activation hidden = Activation::relu) {
-  return {MlpLayout({3, 5, 1}, {hidden, Activation::tanh}),
-          MlpLayout({2, 4, 2}, {hidden, Activation::tanh})};
+miqd::nn::TeamLayout small_team(Activation hidden = Activation::relu) {
+  return miqd::nn::TeamLayout({MlpLayout({3, 5, 1}, {hidden, Activation::tanh}),
+                               MlpLayout({2, 4, 2}, {hidden, Activation::tanh})});
 }
 
 // Agent outputs by separate single-sample forward calls on each agent's own slice.
 template <class T>
-VectorX<T> team_action(const std::vector<MlpLayout>& layouts, std::span<const T> team,
+VectorX<T> team_action(const miqd::nn::TeamLayout& team_layout, std::span<const T> team,
                        const VectorX<T>& obs) {
+  const auto& layouts = team_layout.agents();
   VectorX<T> u(3);
   std::size_t p = 0;
   Eigen::Index o = 0, a = 0;
@@ -311,8 +312,7 @@ TEST_CASE("Matd3: learns a cooperative bandit with state-dependent optima") {
   miqd::Rng rng(miqd::test::seed());
   rl::ReplayBuffer<float> buffer({.state_size = 2, .observation_size = 4, .action_size = 2});
   fill_bandit_buffer(buffer, 1000, rng);
-  const std::vector<MlpLayout> layouts{MlpLayout({2, 16, 1}, {Activation::relu, Activation::tanh}),
-                                       MlpLayout({2, 16, 1}, {Activation::relu, Activation::tanh})};
+  const auto layouts = miqd::nn::TeamLayout::actors({2, 2}, {1, 1}, {16});
   rl::Matd3Params p;
   p.critic.hidden_sizes = {32, 32};
   p.critic.learning_rate = 2e-3;

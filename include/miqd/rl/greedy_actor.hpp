@@ -22,7 +22,8 @@
 #include <miqd/nn/init.hpp>
 #include <miqd/nn/layout.hpp>
 #include <miqd/nn/mlp.hpp>
-#include <miqd/rl/detail/adam.hpp>
+#include <miqd/nn/team.hpp>
+#include <miqd/nn/adam.hpp>
 #include <miqd/rl/detail/team_actor.hpp>
 #include <miqd/rl/replay_buffer.hpp>
 #include <miqd/rl/twin_critic.hpp>
@@ -44,7 +45,7 @@ struct GreedyActorParams {
  * 2018).
  *
  * @code{.cpp}
- * miqd::rl::GreedyTeamActor<> greedy(agent_layouts, {}, rng);
+ * miqd::rl::GreedyTeamActor<> greedy(team_layout, {}, rng);
  * greedy.update(critic, batch);          // one actor step on -mean Q_1(s, pi(o))
  * greedy.soft_update_target();           // theta' <- tau theta + (1 - tau) theta'
  * archive_candidate = greedy.parameters();  // PGA-ME injects it as an offspring
@@ -63,13 +64,14 @@ class GreedyTeamActor {
   /**
    * @brief Random actors (uniform fan-in initialisation, as PyTorch's default) with equal
    * targets.
-   * @param agent_layouts each agent's actor layout, in agent order.
+   * @param layout each agent's actor, in agent order (input = its observation, output = its
+   *        action).
    * @param params hyper-parameters.
    * @param rng stream for the initial weights.
    * @throws ConfigError when no agent is given or a parameter is invalid.
    */
-  GreedyTeamActor(std::vector<nn::MlpLayout> agent_layouts, GreedyActorParams params, Rng& rng)
-      : GreedyTeamActor(std::move(agent_layouts), params) {
+  GreedyTeamActor(const nn::TeamLayout& layout, GreedyActorParams params, Rng& rng)
+      : GreedyTeamActor(layout, params) {
     for (std::size_t a = 0; a < shape_->num_agents(); ++a) {
       nn::MlpView<T> view(shape_->agents[a], agent_span(params_vec_, a));
       nn::init_uniform_fan_in(view, rng);
@@ -79,14 +81,14 @@ class GreedyTeamActor {
 
   /**
    * @brief Actors (and targets) starting from a given flat team vector.
-   * @param agent_layouts each agent's actor layout, in agent order.
+   * @param layout each agent's actor, in agent order.
    * @param initial the flat team vector.
    * @param params hyper-parameters.
    * @throws DimensionError when `initial` has the wrong size.
    */
-  GreedyTeamActor(std::vector<nn::MlpLayout> agent_layouts, std::span<const T> initial,
+  GreedyTeamActor(const nn::TeamLayout& layout, std::span<const T> initial,
                   GreedyActorParams params)
-      : GreedyTeamActor(std::move(agent_layouts), params) {
+      : GreedyTeamActor(layout, params) {
     miqd::detail::check_size("GreedyTeamActor: initial parameters", initial.size(),
                              shape_->num_parameters());
     params_vec_ = ConstVectorMap<T>(initial.data(), static_cast<Eigen::Index>(initial.size()));
@@ -109,10 +111,8 @@ class GreedyTeamActor {
   }
   /// Size of the joint action.
   [[nodiscard]] std::size_t action_size() const noexcept { return shape_->action_size(); }
-  /// Each agent's actor layout.
-  [[nodiscard]] const std::vector<nn::MlpLayout>& agent_layouts() const noexcept {
-    return shape_->agents;
-  }
+  /// The team layout (each agent's actor and its slice of the flat vector).
+  [[nodiscard]] const nn::TeamLayout& layout() const noexcept { return shape_->layout; }
   /// The hyper-parameters.
   [[nodiscard]] const GreedyActorParams& params() const noexcept { return params_; }
 
@@ -163,14 +163,14 @@ class GreedyTeamActor {
   }
 
  private:
-  GreedyTeamActor(std::vector<nn::MlpLayout> agent_layouts, GreedyActorParams params)
-      : shape_(std::make_shared<const detail::TeamShape>(std::move(agent_layouts))),
+  GreedyTeamActor(const nn::TeamLayout& layout, GreedyActorParams params)
+      : shape_(std::make_shared<const detail::TeamShape>(layout)),
         params_(params),
         params_vec_(VectorX<T>::Zero(static_cast<Eigen::Index>(shape_->num_parameters()))),
         target_(params_vec_),
         actor_(shape_, span(params_vec_)),
-        adam_(shape_->num_parameters(), params.learning_rate, params.adam_beta1,
-              params.adam_beta2, params.adam_epsilon) {
+        adam_(shape_->num_parameters(), nn::AdamParams{params.learning_rate, params.adam_beta1,
+                                                       params.adam_beta2, params.adam_epsilon}) {
     if (!(params.learning_rate > 0.0) || !(params.tau > 0.0 && params.tau <= 1.0)) {
       throw ConfigError("GreedyTeamActor: need learning_rate > 0 and tau in (0, 1], got " +
                         std::to_string(params.learning_rate) + " and " +
@@ -191,7 +191,7 @@ class GreedyTeamActor {
   VectorX<T> params_vec_;  // current team
   VectorX<T> target_;      // target team
   detail::TeamBatchActor<T> actor_;  // views params_vec_ (heap storage: survives moves)
-  detail::Adam<T> adam_;
+  nn::Adam<T> adam_;
   detail::ActorStepWorkspace<T> ws_;
   std::unique_ptr<CriticActionGradient<T>> qgrad_;
   const TwinCritic<T>* bound_critic_ = nullptr;

@@ -18,7 +18,7 @@
 #include <miqd/core/eigen.hpp>
 #include <miqd/core/error.hpp>
 #include <miqd/core/rng.hpp>
-#include <miqd/nn/layout.hpp>
+#include <miqd/nn/team.hpp>
 #include <miqd/rl/greedy_actor.hpp>
 #include <miqd/rl/replay_buffer.hpp>
 #include <miqd/rl/target_values.hpp>
@@ -55,7 +55,7 @@ struct Matd3Stats {
  * smoothing and Polyak-averaged targets.
  *
  * @code{.cpp}
- * miqd::rl::Matd3<> td3(state_size, agent_layouts, {}, rng);
+ * miqd::rl::Matd3<> td3(state_size, team_layout, {}, rng);
  * td3.train(buffer, 300, rng);               // PGA-ME: 300 critic steps per iteration
  * auto greedy = td3.actor().parameters();    // inject as an offspring
  * // td3.critic() drives variation::PolicyGradient
@@ -80,17 +80,16 @@ class Matd3 {
   /**
    * @brief A fresh critic and greedy actor.
    * @param state_size size of the global state s.
-   * @param agent_layouts each agent's actor layout, in agent order.
+   * @param layout each agent's actor, in agent order.
    * @param params hyper-parameters.
    * @param rng stream for the initial weights (critic first, then actors).
    * @throws ConfigError on an invalid parameter.
    */
-  Matd3(std::size_t state_size, std::vector<nn::MlpLayout> agent_layouts, Matd3Params params,
-        Rng& rng)
+  Matd3(std::size_t state_size, const nn::TeamLayout& layout, Matd3Params params, Rng& rng)
       : params_(validated(std::move(params))),
-        critic_(state_size, action_size_of(agent_layouts), params_.critic, rng),
-        actor_(agent_layouts, params_.actor, rng),
-        targets_(std::move(agent_layouts), actor_.target_parameters(), params_.smoothing) {}
+        critic_(state_size, action_size_of(layout), params_.critic, rng),
+        actor_(layout, params_.actor, rng),
+        targets_(layout, actor_.target_parameters(), params_.smoothing) {}
 
   Matd3(const Matd3&) = delete;             ///< the target provider views the actor
   Matd3& operator=(const Matd3&) = delete;  ///< the target provider views the actor
@@ -178,9 +177,9 @@ class Matd3 {
     }
     return p;
   }
-  static std::size_t action_size_of(const std::vector<nn::MlpLayout>& layouts) {
+  static std::size_t action_size_of(const nn::TeamLayout& layout) {
     std::size_t a = 0;
-    for (const auto& l : layouts) a += l.output_size();
+    for (const auto& l : layout.agents()) a += l.output_size();
     return a;
   }
 

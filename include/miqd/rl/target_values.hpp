@@ -23,7 +23,7 @@
 #include <miqd/core/eigen.hpp>
 #include <miqd/core/error.hpp>
 #include <miqd/core/rng.hpp>
-#include <miqd/nn/layout.hpp>
+#include <miqd/nn/team.hpp>
 #include <miqd/rl/detail/team_actor.hpp>
 #include <miqd/rl/replay_buffer.hpp>
 #include <miqd/rl/twin_critic.hpp>
@@ -106,7 +106,7 @@ void smooth_actions(MatrixX<T>& u, const TargetSmoothingParams& p, Rng& rng) {
  * (TD3 / MATD3, and PGA-ME's critic training; Nilsson & Cully, 2021).
  *
  * @code{.cpp}
- * miqd::rl::TargetActorValues<> targets(agent_layouts, greedy.target_parameters(), {});
+ * miqd::rl::TargetActorValues<> targets(team_layout, greedy.target_parameters(), {});
  * targets.next_values(critic, batch, {}, rng, v);
  * @endcode
  *
@@ -122,16 +122,16 @@ class TargetActorValues {
  public:
   /**
    * @brief Binds to a team's target parameters.
-   * @param agent_layouts each agent's actor layout, in agent order (input = its observation,
-   *        output = its action).
+   * @param layout each agent's actor, in agent order (input = its observation, output = its
+   *        action).
    * @param target_parameters the flat team vector of target actors (agents concatenated).
    * @param smoothing target policy smoothing (see TargetSmoothingParams).
    * @throws DimensionError when the span's size does not match the layouts.
    * @throws ConfigError on invalid smoothing parameters.
    */
-  TargetActorValues(std::vector<nn::MlpLayout> agent_layouts, std::span<const T> target_parameters,
+  TargetActorValues(const nn::TeamLayout& layout, std::span<const T> target_parameters,
                     TargetSmoothingParams smoothing = {})
-      : TargetActorValues(std::make_shared<const detail::TeamShape>(std::move(agent_layouts)),
+      : TargetActorValues(std::make_shared<const detail::TeamShape>(layout),
                           target_parameters, smoothing) {}
 
   /// @cond internal
@@ -190,7 +190,7 @@ class TargetActorValues {
  * based target, paper eqs. 12-13).
  *
  * @code{.cpp}
- * miqd::rl::TeamSetMaxValues<> targets(agent_layouts, {.noise_std = 0.0});
+ * miqd::rl::TeamSetMaxValues<> targets(team_layout, {.noise_std = 0.0});
  * targets.set_teams({archive_team_a, archive_team_b, archive_team_c}); // e.g. N_K(fd*)
  * targets.next_values(critic, batch, fd_star, rng, v);
  * @endcode
@@ -212,12 +212,12 @@ class TeamSetMaxValues {
  public:
   /**
    * @brief A provider with no teams yet.
-   * @param agent_layouts each agent's actor layout, in agent order.
+   * @param layout each agent's actor, in agent order.
    * @param smoothing smoothing applied to every candidate's actions (noise off by default).
    */
-  explicit TeamSetMaxValues(std::vector<nn::MlpLayout> agent_layouts,
+  explicit TeamSetMaxValues(const nn::TeamLayout& layout,
                             TargetSmoothingParams smoothing = {.noise_std = 0.0})
-      : shape_(std::make_shared<const detail::TeamShape>(std::move(agent_layouts))),
+      : shape_(std::make_shared<const detail::TeamShape>(layout)),
         smoothing_(smoothing) {
     detail::check_smoothing(smoothing_);
   }

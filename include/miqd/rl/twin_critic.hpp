@@ -25,7 +25,7 @@
 #include <miqd/nn/init.hpp>
 #include <miqd/nn/layout.hpp>
 #include <miqd/nn/mlp.hpp>
-#include <miqd/rl/detail/adam.hpp>
+#include <miqd/nn/adam.hpp>
 
 namespace miqd::rl {
 
@@ -114,8 +114,9 @@ class TwinCritic {
     for (auto& h : heads_) nn::init_uniform_fan_in(h, rng);
     hard_update_targets();
     for (std::size_t j = 0; j < num_heads; ++j) {
-      adam_[j] = detail::Adam<T>(heads_[j].num_parameters(), params_.learning_rate,
-                                 params_.adam_beta1, params_.adam_beta2, params_.adam_epsilon);
+      adam_.emplace_back(heads_[j].num_parameters(),
+                         nn::AdamParams{params_.learning_rate, params_.adam_beta1,
+                                        params_.adam_beta2, params_.adam_epsilon});
       grad_[j] = VectorX<T>::Zero(static_cast<Eigen::Index>(heads_[j].num_parameters()));
     }
   }
@@ -318,7 +319,7 @@ class TwinCritic {
   TwinCriticParams params_;
   std::array<nn::Mlp<T>, num_heads> heads_;
   std::array<nn::Mlp<T>, num_heads> targets_;
-  std::array<detail::Adam<T>, num_heads> adam_;
+  std::vector<nn::Adam<T>> adam_;  // one per head
   std::array<VectorX<T>, num_heads> grad_;
   MatrixX<T> input_;  // [s; u; d] of the current batch
   MatrixX<T> err_;    // 1 x n scratch

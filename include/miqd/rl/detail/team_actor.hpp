@@ -6,7 +6,6 @@
  */
 #pragma once
 
-#include <concepts>
 #include <cstddef>
 #include <memory>
 #include <span>
@@ -20,42 +19,30 @@
 #include <miqd/core/error.hpp>
 #include <miqd/nn/layout.hpp>
 #include <miqd/nn/mlp.hpp>
+#include <miqd/nn/team.hpp>
 #include <miqd/rl/replay_buffer.hpp>
 #include <miqd/rl/twin_critic.hpp>
 
 namespace miqd::rl::detail {
 
-// Where each agent lives: its actor's layout, its slice of the flat team vector, and its
-// rows in the concatenated observation and action columns. Agents follow one another
-// without padding, in agent order, in all three.
+// Where each agent lives: its actor's layout, its slice of the flat team vector (as
+// nn::TeamLayout says), and its rows in the concatenated observation and action columns
+// (agents one after the other, in agent order).
 struct TeamShape {
+  nn::TeamLayout layout;
   std::vector<nn::MlpLayout> agents;
   std::vector<std::size_t> param_offset;  // num_agents + 1 boundaries
   std::vector<std::size_t> obs_offset;    // num_agents + 1 boundaries
   std::vector<std::size_t> act_offset;    // num_agents + 1 boundaries
 
-  explicit TeamShape(std::vector<nn::MlpLayout> layouts) : agents(std::move(layouts)) {
-    if (agents.empty()) throw ConfigError("team: at least one agent is needed");
-    param_offset.push_back(0);
+  explicit TeamShape(nn::TeamLayout l)
+      : layout(std::move(l)), agents(layout.agents()), param_offset(layout.agent_offsets()) {
     obs_offset.push_back(0);
     act_offset.push_back(0);
-    for (const auto& l : agents) {
-      param_offset.push_back(param_offset.back() + l.num_parameters());
-      obs_offset.push_back(obs_offset.back() + l.input_size());
-      act_offset.push_back(act_offset.back() + l.output_size());
+    for (const auto& a : agents) {
+      obs_offset.push_back(obs_offset.back() + a.input_size());
+      act_offset.push_back(act_offset.back() + a.output_size());
     }
-  }
-  // Any team layout exposing num_agents() and agent(i) -> const nn::MlpLayout& (such as
-  // nn::TeamLayout); the offsets are recomputed from the agents' sizes.
-  template <class L>
-    requires requires(const L& l, std::size_t i) {
-      { l.num_agents() } -> std::convertible_to<std::size_t>;
-      { l.agent(i) } -> std::convertible_to<const nn::MlpLayout&>;
-    }
-  static TeamShape from(const L& l) {
-    std::vector<nn::MlpLayout> v;
-    for (std::size_t i = 0; i < l.num_agents(); ++i) v.push_back(l.agent(i));
-    return TeamShape(std::move(v));
   }
 
   [[nodiscard]] std::size_t num_agents() const noexcept { return agents.size(); }
