@@ -28,10 +28,10 @@ struct Config {
   std::string task = "halfcheetah-2x3";
   std::string algo = "map-elites";
   std::uint64_t seed = 0;
-  std::size_t iterations = 60;
+  std::size_t iterations = 300;
   std::size_t batch = 8;
-  std::size_t init_teams = 32;
-  std::size_t episode_length = 100;
+  std::size_t init_teams = 64;
+  std::size_t episode_length = 250;
   std::size_t threads = 2;
   std::string archive = "grid:32x32";
   std::string out = "runs/latest";

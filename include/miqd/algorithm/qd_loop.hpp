@@ -39,6 +39,10 @@ struct LoopParams {
   double fitness_offset = 0.0;   ///< subtracted from every fitness in the QD-score (archive::metrics)
   env::RolloutOptions rollout{}; ///< episode length and exploration noise of evaluations
   std::vector<std::size_t> actor_hidden = {64, 64};  ///< hidden widths of each agent's actor
+  /// Gain of the initial teams' uniform fan-in initialisation: W ~ U(+-gain / sqrt(fan_in)).
+  /// sqrt(3) is LeCun uniform (variance 1 / fan_in), QDax's policy initialiser; with gain 1
+  /// the initial MaMuJoCo robots barely move and every team lands in the same cell.
+  double init_gain = 1.7320508075688772;
 };
 
 /// @brief What one iteration (or the initialisation) did, and the metrics after it.
@@ -150,7 +154,8 @@ class QdLoop {
   }
 
   /**
-   * @brief Evaluates `init_teams` random teams (uniform fan-in initialisation) and inserts
+   * @brief Evaluates `init_teams` random teams (uniform fan-in initialisation with
+   * LoopParams::init_gain) and inserts
    * them; emitters observe them too (so replay buffers start filled).
    * @return the statistics of iteration 0.
    */
@@ -160,7 +165,8 @@ class QdLoop {
     for (std::size_t j = 0; j < params_.init_teams; ++j) {
       Rng team_rng = rng.split(j);
       nn::init_team_uniform_fan_in(layout_, std::span<float>(batch.col(j).data(),
-                                   static_cast<std::size_t>(batch.rows())), team_rng);
+                                   static_cast<std::size_t>(batch.rows())), team_rng,
+                                   params_.init_gain);
     }
     iteration_ = 0;
     return evaluate_and_insert(batch, /*emit=*/false);
