@@ -328,7 +328,15 @@ TEST_CASE("Archive: nearest(k) equals a brute-force sort by distance") {
     fit[i] = rng.uniform();
     for (int k = 0; k < 3; ++k) desc[i * 3 + k] = static_cast<float>(rng.uniform());
   }
-  g.add(sol, fit, desc);
+  // Two batches, so that the second replaces some elites' descriptors.
+  const std::size_t h = n / 2;
+  g.add(std::span<const float>(sol).first(h), std::span<const double>(fit).first(h),
+        std::span<const float>(desc).first(h * 3));
+  const std::size_t before = g.size();
+  const auto st = g.add(std::span<const float>(sol).subspan(h), std::span<const double>(fit).subspan(h),
+                        std::span<const float>(desc).subspan(h * 3));
+  REQUIRE(std::count(st.begin(), st.end(), InsertStatus::improved) > 10);
+  REQUIRE(g.size() > before);
   CHECK(g.nearest(std::vector<float>{0.5f, 0.5f, 0.5f}, 0).empty());
   for (int q = 0; q < 50; ++q) {
     std::vector<float> query(3);

@@ -62,6 +62,10 @@ TEST_CASE("Archive file: grid and CVT round trips keep every elite") {
   CHECK(back.tessellation() == g.tessellation());
   CHECK(snapshot(back) == snapshot(g));
   CHECK(bytes_of(back) == bytes);
+  for (float q : {0.0f, 0.3f, 0.9f}) {
+    const std::vector<float> d{q, 2.0f * q};
+    CHECK(back.nearest(d, 7) == g.nearest(d, 7));
+  }
 
   Cvt c(CvtParams{.num_cells = 20, .dims = 3, .num_samples = 500, .seed = 9}, 4);
   fill(c, rng, 40);
@@ -72,9 +76,12 @@ TEST_CASE("Archive file: grid and CVT round trips keep every elite") {
   CHECK(snapshot(other) == snapshot(c));
   CHECK(other.tessellation() == c.tessellation());
   // Inserting after a load works as in the original.
-  fill(c, rng, 10);
-  miqd::Rng rng2 = rng;
-  (void)rng2;
+  miqd::Rng r1 = rng, r2 = rng;
+  fill(c, r1, 10);
+  fill(other, r2, 10);
+  CHECK(snapshot(other) == snapshot(c));
+  const std::vector<float> q{0.5f, 0.5f, 0.5f};
+  CHECK(other.nearest(q, 5) == c.nearest(q, 5));
 }
 
 TEST_CASE("Archive file: truncated or corrupted streams are rejected, archive unchanged") {
