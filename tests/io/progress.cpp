@@ -115,6 +115,6 @@ TEST_CASE("progress: plain mode prints one line per 10 % step, then the final li
   std::string back;
   for (int ch = std::fgetc(f); ch != EOF; ch = std::fgetc(f)) back += static_cast<char>(ch);
   std::fclose(f);
-  CHECK(count(back, "\n") == 4);  // first update (25 %), 50 %, 100 %, finish
+  CHECK(count(back, "\n") == 3);  // first update (25 %), 50 %, 100 %; finish adds nothing new
   CHECK(back.find("[#-]  50.0% 2/4") != std::string::npos);
 }

@@ -81,7 +81,7 @@ struct Grid2D {
 
 namespace detail {
 
-inline std::size_t checked_cell_count(std::span<const int> cells, const char* who) {
+inline std::size_t checked_cell_count(const std::vector<int>& cells, const char* who) {
   if (cells.empty()) throw DimensionError(std::string(who) + ": no dimensions (cells is empty)");
   std::size_t n = 1;
   for (std::size_t d = 0; d < cells.size(); ++d) {
@@ -94,7 +94,7 @@ inline std::size_t checked_cell_count(std::span<const int> cells, const char* wh
 }
 
 /// Cell counts padded to an even number of dimensions with a last dimension of one cell.
-inline std::vector<int> padded_cells(std::span<const int> cells) {
+inline std::vector<int> padded_cells(const std::vector<int>& cells) {
   std::vector<int> c(cells.begin(), cells.end());
   if (c.size() % 2 == 1) c.push_back(1);
   return c;
@@ -109,7 +109,7 @@ inline std::vector<int> padded_cells(std::span<const int> cells) {
  * @return the layout.
  * @throws miqd::DimensionError when a count is < 1.
  */
-inline HeatmapLayout heatmap_layout(std::span<const int> cells, const HeatmapOptions& options = {}) {
+inline HeatmapLayout heatmap_layout(const std::vector<int>& cells, const HeatmapOptions& options = {}) {
   (void)detail::checked_cell_count(cells, "heatmap_layout");
   const std::vector<int> c = detail::padded_cells(cells);
   HeatmapLayout L;
@@ -137,7 +137,7 @@ inline HeatmapLayout heatmap_layout(std::span<const int> cells, const HeatmapOpt
  * @return {column, row from the bottom}, both 0-based.
  * @throws miqd::DimensionError on mismatched lengths or an index out of range.
  */
-inline std::array<int, 2> heatmap_cell_position(std::span<const int> index, std::span<const int> cells) {
+inline std::array<int, 2> heatmap_cell_position(const std::vector<int>& index, const std::vector<int>& cells) {
   miqd::detail::check_size("heatmap_cell_position: index", index.size(), cells.size());
   std::vector<int> idx(index.begin(), index.end());
   const std::vector<int> c = detail::padded_cells(cells);
@@ -166,7 +166,7 @@ inline std::array<int, 2> heatmap_cell_position(std::span<const int> index, std:
  * @return the projected grid; a cell is NaN when every cell projected onto it is empty.
  * @throws miqd::DimensionError on a size mismatch or an invalid dimension.
  */
-inline Grid2D max_projection(std::span<const double> values, std::span<const int> cells, std::size_t dim_x,
+inline Grid2D max_projection(std::span<const double> values, const std::vector<int>& cells, std::size_t dim_x,
                              std::size_t dim_y) {
   const std::size_t n = detail::checked_cell_count(cells, "max_projection");
   miqd::detail::check_size("max_projection: values", values.size(), n);
@@ -212,8 +212,8 @@ inline Grid2D max_projection(std::span<const double> values, std::span<const int
  * @throws miqd::DimensionError on mismatched sizes; miqd::NumericError when a value is
  *         infinite (only NaN may mark an empty cell).
  */
-inline Image render_heatmap(std::span<const double> values, std::span<const int> cells,
-                            std::span<const double> lower, std::span<const double> upper,
+inline Image render_heatmap(std::span<const double> values, const std::vector<int>& cells,
+                            const std::vector<double>& lower, const std::vector<double>& upper,
                             const HeatmapOptions& options = {}) {
   const std::size_t n = detail::checked_cell_count(cells, "render_heatmap");
   miqd::detail::check_size("render_heatmap: values", values.size(), n);
@@ -362,8 +362,8 @@ inline Image render_heatmap(std::span<const double> values, std::span<const int>
  * @throws as render_heatmap(), and miqd::io::IoError when the file cannot be written.
  */
 inline void write_heatmap_png(const std::filesystem::path& path, std::span<const double> values,
-                              std::span<const int> cells, std::span<const double> lower,
-                              std::span<const double> upper, const HeatmapOptions& options = {}) {
+                              const std::vector<int>& cells, const std::vector<double>& lower,
+                              const std::vector<double>& upper, const HeatmapOptions& options = {}) {
   write_png(path, render_heatmap(values, cells, lower, upper, options));
 }
 

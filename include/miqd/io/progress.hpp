@@ -201,12 +201,14 @@ class ProgressBar {
       const long bucket = plain_bucket(done);
       if (bucket <= last_bucket_) return;
       last_bucket_ = bucket;
-      write_(line_at(now) + "\n");
+      last_text_ = line_at(now);
+      write_(last_text_ + "\n");
     }
   }
 
   /**
-   * @brief Draws the final state unconditionally and ends the line. Further calls do nothing.
+   * @brief Draws the final state and ends the line (in plain mode, unless the last line
+   * printed is identical). Further calls do nothing.
    * @param fields caller text for the end of the line; empty keeps the last fields given.
    */
   void finish(std::string_view fields = {}) {
@@ -217,7 +219,7 @@ class ProgressBar {
     if (terminal_) {
       draw_terminal(text);
       write_("\n");
-    } else {
+    } else if (text != last_text_) {  // the last step's line may already say it all
       write_(text + "\n");
     }
   }
