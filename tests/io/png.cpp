@@ -50,6 +50,25 @@ TEST_CASE("checksum: CRC-32 and Adler-32 known values") {
   CHECK(miqd::io::adler32(ff) == static_cast<std::uint32_t>((b << 16) | a));
 }
 
+TEST_CASE("checksum: table-driven CRC-32 equals the bit-by-bit definition at every length and offset") {
+  miqd::Rng rng(miqd::test::seed());
+  std::vector<std::uint8_t> buf(300);
+  for (auto& b : buf) b = static_cast<std::uint8_t>(rng() & 0xFF);
+  auto bitwise = [](std::span<const std::uint8_t> d) {
+    std::uint32_t c = 0xFFFFFFFFU;
+    for (const std::uint8_t b : d) {
+      c ^= b;
+      for (int k = 0; k < 8; ++k) c = (c >> 1) ^ (0xEDB88320U & (0U - (c & 1U)));
+    }
+    return c ^ 0xFFFFFFFFU;
+  };
+  for (std::size_t off = 0; off < 9; ++off)
+    for (std::size_t len = 0; off + len <= buf.size(); len += 1 + len / 8) {
+      const std::span<const std::uint8_t> d(buf.data() + off, len);
+      CHECK(miqd::io::crc32(d) == bitwise(d));
+    }
+}
+
 TEST_CASE("zlib: round trip in both modes, and a stream written by zlib itself") {
   miqd::Rng rng(miqd::test::seed());
   std::vector<std::vector<std::uint8_t>> inputs = {{}, bytes_of("a"), bytes_of("abcabcabcabcabcabcabcabc"),

@@ -24,19 +24,25 @@ namespace miqd::io {
 
 namespace detail {
 
-/// The 256-entry CRC-32 table, built at compile time so that no mutable global exists.
-constexpr std::array<std::uint32_t, 256> make_crc32_table() noexcept {
-  std::array<std::uint32_t, 256> table{};
+/// CRC-32 lookup tables for slicing-by-8 (Kounavis & Berry, 2005, "A systematic approach
+/// to building high performance software-based CRC generators", ISCC): table 0 is the
+/// classic byte table; table k advances a byte's contribution by k further bytes, so eight
+/// bytes are folded per step with eight independent lookups. Built at compile time, so no
+/// mutable global exists.
+constexpr std::array<std::array<std::uint32_t, 256>, 8> make_crc32_tables() noexcept {
+  std::array<std::array<std::uint32_t, 256>, 8> t{};
   for (std::uint32_t n = 0; n < 256; ++n) {
     std::uint32_t c = n;
     for (int k = 0; k < 8; ++k) c = (c & 1U) ? (0xEDB88320U ^ (c >> 1)) : (c >> 1);
-    table[n] = c;
+    t[0][n] = c;
   }
-  return table;
+  for (std::size_t k = 1; k < 8; ++k)
+    for (std::size_t n = 0; n < 256; ++n) t[k][n] = (t[k - 1][n] >> 8) ^ t[0][t[k - 1][n] & 0xFFU];
+  return t;
 }
 
-/// Read-only CRC-32 lookup table.
-inline constexpr std::array<std::uint32_t, 256> crc32_table = make_crc32_table();
+/// Read-only CRC-32 lookup tables.
+inline constexpr std::array<std::array<std::uint32_t, 256>, 8> crc32_tables = make_crc32_tables();
 
 }  // namespace detail
 
@@ -55,8 +61,19 @@ inline constexpr std::array<std::uint32_t, 256> crc32_table = make_crc32_table()
 inline std::uint32_t crc32(std::span<const std::uint8_t> data, std::uint32_t crc = 0) noexcept {
   // The register holds the complemented CRC; complementing on entry and exit lets the
   // caller chain calls with the plain, finished value.
+  const auto& t = detail::crc32_tables;
   std::uint32_t c = crc ^ 0xFFFFFFFFU;
-  for (const std::uint8_t b : data) c = detail::crc32_table[(c ^ b) & 0xFFU] ^ (c >> 8);
+  const std::uint8_t* p = data.data();
+  std::size_t n = data.size();
+  // Bytes are assembled explicitly (not loaded as words), so the result is the same on
+  // any host byte order.
+  for (; n >= 8; n -= 8, p += 8) {
+    const std::uint32_t one = c ^ (std::uint32_t{p[0]} | (std::uint32_t{p[1]} << 8) | (std::uint32_t{p[2]} << 16) |
+                                   (std::uint32_t{p[3]} << 24));
+    c = t[7][one & 0xFFU] ^ t[6][(one >> 8) & 0xFFU] ^ t[5][(one >> 16) & 0xFFU] ^ t[4][one >> 24] ^
+        t[3][p[4]] ^ t[2][p[5]] ^ t[1][p[6]] ^ t[0][p[7]];
+  }
+  for (; n > 0; --n, ++p) c = t[0][(c ^ *p) & 0xFFU] ^ (c >> 8);
   return c ^ 0xFFFFFFFFU;
 }
 
