@@ -23,8 +23,10 @@ double forward_position(const MaMuJoCo& e) {
   const mjData& d = e.data();
   switch (e.robot()) {
     case miqd::env::mujoco::Robot::half_cheetah:
-    case miqd::env::mujoco::Robot::walker2d: return d.qpos[0];
-    case miqd::env::mujoco::Robot::ant: return d.xpos[3 * 1];  // body 1 = torso
+    case miqd::env::mujoco::Robot::walker2d:
+      return d.qpos[0];
+    case miqd::env::mujoco::Robot::ant:
+      return d.xpos[3 * 1];  // body 1 = torso
     case miqd::env::mujoco::Robot::humanoid: {
       double mx = 0.0, mass = 0.0;
       for (int b = 0; b < m->nbody; ++b) {
@@ -40,13 +42,17 @@ double forward_position(const MaMuJoCo& e) {
 // The geom of each foot, as the documentation of MaMuJoCo::features() lists them.
 const char* foot_geom(miqd::env::mujoco::Robot robot, std::size_t f) {
   using miqd::env::mujoco::Robot;
-  static constexpr const char* ant[] = {"left_ankle_geom", "right_ankle_geom",
-                                        "third_ankle_geom", "fourth_ankle_geom"};
+  static constexpr const char* ant[] = {"left_ankle_geom", "right_ankle_geom", "third_ankle_geom",
+                                        "fourth_ankle_geom"};
   switch (robot) {
-    case Robot::half_cheetah: return f == 0 ? "bfoot" : "ffoot";
-    case Robot::walker2d: return f == 0 ? "foot_geom" : "foot_left_geom";
-    case Robot::ant: return ant[f];
-    case Robot::humanoid: return f == 0 ? "right_foot" : "left_foot";
+    case Robot::half_cheetah:
+      return f == 0 ? "bfoot" : "ffoot";
+    case Robot::walker2d:
+      return f == 0 ? "foot_geom" : "foot_left_geom";
+    case Robot::ant:
+      return ant[f];
+    case Robot::humanoid:
+      return f == 0 ? "right_foot" : "left_foot";
   }
   return "";
 }
@@ -58,9 +64,9 @@ TEST_CASE("rewards equal the v4 formulas recomputed from logged positions") {
     const char* task;
     double forward_w, ctrl_w, healthy, ctrl_scale;
   };
-  for (const R& r : {R{"halfcheetah-2x3", 1.0, 0.1, 0.0, 1.0}, R{"ant-4x2", 1.0, 0.5, 1.0, 1.0},
-                     R{"walker2d-2x3", 1.0, 1e-3, 1.0, 1.0},
-                     R{"humanoid-9x8", 1.25, 0.1, 5.0, 0.4}}) {
+  for (const R& r :
+       {R{"halfcheetah-2x3", 1.0, 0.1, 0.0, 1.0}, R{"ant-4x2", 1.0, 0.5, 1.0, 1.0},
+        R{"walker2d-2x3", 1.0, 1e-3, 1.0, 1.0}, R{"humanoid-9x8", 1.25, 0.1, 5.0, 0.4}}) {
     for (float a : {0.0f, 0.5f}) {
       CAPTURE(r.task);
       CAPTURE(a);
@@ -102,8 +108,9 @@ TEST_CASE("reset is deterministic by seed, different seeds differ, noise stays i
     const mjModel* m = a.model().get();
     const double s = (a.robot() == miqd::env::mujoco::Robot::walker2d)   ? 5e-3
                      : (a.robot() == miqd::env::mujoco::Robot::humanoid) ? 1e-2
-                                                                          : 0.1;
-    for (int i = 0; i < m->nq; ++i) CHECK(std::abs(qa[static_cast<std::size_t>(i)] - m->qpos0[i]) <= s);
+                                                                         : 0.1;
+    for (int i = 0; i < m->nq; ++i)
+      CHECK(std::abs(qa[static_cast<std::size_t>(i)] - m->qpos0[i]) <= s);
     CHECK(a.data().time == 0.0);
   }
   // Walker2d and Humanoid draw qvel uniformly in [-s, s]; HalfCheetah draws s N(0, 1),

@@ -98,9 +98,10 @@ TEST_CASE("the built-in models have the Gymnasium v4 masses, time steps and fram
     double mass, timestep;
     int frame_skip, nq, nv;
   };
-  for (const M& r : {M{"halfcheetah-2x3", 14.0, 0.01, 5, 9, 9}, M{"ant-4x2", 0.91088, 0.01, 5, 15, 14},
-                     M{"walker2d-2x3", 23.67714, 0.002, 4, 9, 9},
-                     M{"humanoid-9x8", 42.11603, 0.003, 5, 24, 23}}) {
+  for (const M& r :
+       {M{"halfcheetah-2x3", 14.0, 0.01, 5, 9, 9}, M{"ant-4x2", 0.91088, 0.01, 5, 15, 14},
+        M{"walker2d-2x3", 23.67714, 0.002, 4, 9, 9},
+        M{"humanoid-9x8", 42.11603, 0.003, 5, 24, 23}}) {
     CAPTURE(r.task);
     const MaMuJoCo e = make_task(r.task);
     const mjModel* m = e.model().get();
@@ -166,9 +167,7 @@ TEST_CASE("Ant observations carry clipped contact-force rows of the leg bodies")
   const auto u = miqd::test::constant_action(e, 0.0f);
   for (int s = 0; s < 20; ++s) e.step(u);  // standing: feet carry the weight
   const mjData& d = e.data();
-  auto cf = [&](int body, int k) {
-    return f(std::clamp(d.cfrc_ext[6 * body + k], -1.0, 1.0));
-  };
+  auto cf = [&](int body, int k) { return f(std::clamp(d.cfrc_ext[6 * body + k], -1.0, 1.0)); };
   const auto o = e.observation(0);
   // ankle_1: q8, v7, then the rows of bodies 2, 3, 4.
   CHECK(o[0] == f(d.qpos[8]));

@@ -103,8 +103,7 @@ class MaMuJoCo {
    * @throws miqd::ConfigError for an unknown name or bad options; miqd::FormatError when
    *         the model file cannot be loaded.
    */
-  explicit MaMuJoCo(std::string_view name, const TaskOptions& options = {})
-      : name_(name) {
+  explicit MaMuJoCo(std::string_view name, const TaskOptions& options = {}) : name_(name) {
     detail::TaskSpec task;
     if (!detail::find_task(name, task)) {
       std::string list;
@@ -114,8 +113,8 @@ class MaMuJoCo {
     if (options.episode_length == 0) {
       throw ConfigError("MaMuJoCo: episode_length must be positive, got 0");
     }
-    if (options.reset_noise_scale && !(*options.reset_noise_scale >= 0.0 &&
-                                       std::isfinite(*options.reset_noise_scale))) {
+    if (options.reset_noise_scale &&
+        !(*options.reset_noise_scale >= 0.0 && std::isfinite(*options.reset_noise_scale))) {
       throw ConfigError("MaMuJoCo: reset_noise_scale must be finite and >= 0, got " +
                         std::to_string(*options.reset_noise_scale));
     }
@@ -134,15 +133,28 @@ class MaMuJoCo {
   /// @brief Copies the task: shares the compiled model, duplicates the simulation state.
   /// @param other the environment to copy; the copy then evolves independently.
   MaMuJoCo(const MaMuJoCo& other)
-      : name_(other.name_), spec_(other.spec_), model_(other.model_),
-        data_(detail::make_data(other.model_.get())), episode_length_(other.episode_length_),
-        noise_(other.noise_), dt_(other.dt_), total_mass_(other.total_mass_),
-        torso_body_(other.torso_body_), floor_geom_(other.floor_geom_),
-        obs_offset_(other.obs_offset_), obs_size_(other.obs_size_),
-        state_offset_(other.state_offset_), state_size_(other.state_size_),
-        agent_act_offset_(other.agent_act_offset_), actuator_(other.actuator_),
-        ctrl_centre_(other.ctrl_centre_), ctrl_half_(other.ctrl_half_), ops_(other.ops_),
-        needs_rne_(other.needs_rne_), geom_foot_(other.geom_foot_), buffer_(other.buffer_),
+      : name_(other.name_),
+        spec_(other.spec_),
+        model_(other.model_),
+        data_(detail::make_data(other.model_.get())),
+        episode_length_(other.episode_length_),
+        noise_(other.noise_),
+        dt_(other.dt_),
+        total_mass_(other.total_mass_),
+        torso_body_(other.torso_body_),
+        floor_geom_(other.floor_geom_),
+        obs_offset_(other.obs_offset_),
+        obs_size_(other.obs_size_),
+        state_offset_(other.state_offset_),
+        state_size_(other.state_size_),
+        agent_act_offset_(other.agent_act_offset_),
+        actuator_(other.actuator_),
+        ctrl_centre_(other.ctrl_centre_),
+        ctrl_half_(other.ctrl_half_),
+        ops_(other.ops_),
+        needs_rne_(other.needs_rne_),
+        geom_foot_(other.geom_foot_),
+        buffer_(other.buffer_),
         features_(other.features_) {
     mj_copyData(data_.get(), model_.get(), other.data_.get());
   }
@@ -426,8 +438,8 @@ class MaMuJoCo {
     }
     state_size_ = ops_.size() - state_offset_;
     buffer_.assign(ops_.size(), 0.0f);
-    needs_rne_ = std::any_of(ops_.begin(), ops_.end(),
-                             [](const Op& o) { return o.field == C::cfrc_ext; });
+    needs_rne_ =
+        std::any_of(ops_.begin(), ops_.end(), [](const Op& o) { return o.field == C::cfrc_ext; });
 
     // Progress and feet.
     torso_body_ = mj_name2id(m, mjOBJ_BODY, "torso");
@@ -457,10 +469,17 @@ class MaMuJoCo {
                  std::set<std::pair<detail::Category, int>>& emitted) {
     using C = detail::Category;
     switch (c) {
-      case C::qpos: push(c, qpos, 0.0f); return;
-      case C::qvel: push(c, qvel, 0.0f); return;
-      case C::qfrc_actuator: push(c, qvel, 0.0f); return;
-      default: break;
+      case C::qpos:
+        push(c, qpos, 0.0f);
+        return;
+      case C::qvel:
+        push(c, qvel, 0.0f);
+        return;
+      case C::qfrc_actuator:
+        push(c, qvel, 0.0f);
+        return;
+      default:
+        break;
     }
     const int width = c == C::cinert ? 10 : 6;
     for (int b : bodies) {
@@ -472,8 +491,7 @@ class MaMuJoCo {
   // Gathers observations and state, then feet contacts; false if a value is not finite.
   bool refresh() noexcept {
     const mjData* d = data_.get();
-    const mjtNum* base[6] = {d->qpos, d->qvel, d->cinert, d->cvel, d->qfrc_actuator,
-                             d->cfrc_ext};
+    const mjtNum* base[6] = {d->qpos, d->qvel, d->cinert, d->cvel, d->qfrc_actuator, d->cfrc_ext};
     bool finite = true;
     for (std::size_t k = 0; k < ops_.size(); ++k) {
       const Op& o = ops_[k];
@@ -486,8 +504,10 @@ class MaMuJoCo {
     for (int c = 0; c < d->ncon; ++c) {
       const mjContact& con = d->contact[c];
       int other = -1;
-      if (con.geom1 == floor_geom_) other = con.geom2;
-      else if (con.geom2 == floor_geom_) other = con.geom1;
+      if (con.geom1 == floor_geom_)
+        other = con.geom2;
+      else if (con.geom2 == floor_geom_)
+        other = con.geom1;
       if (other < 0) continue;
       const int f = geom_foot_[static_cast<std::size_t>(other)];
       if (f >= 0) features_[static_cast<std::size_t>(f)] = 1.0f;
@@ -499,8 +519,10 @@ class MaMuJoCo {
     const mjModel* m = model_.get();
     const mjData* d = data_.get();
     switch (spec_.progress) {
-      case detail::Progress::qpos0: return d->qpos[0];
-      case detail::Progress::torso_xpos: return d->xpos[3 * torso_body_];
+      case detail::Progress::qpos0:
+        return d->qpos[0];
+      case detail::Progress::torso_xpos:
+        return d->xpos[3 * torso_body_];
       case detail::Progress::mass_centre: {
         double s = 0.0;
         for (int b = 0; b < m->nbody; ++b) s += m->body_mass[b] * d->xipos[3 * b];
@@ -514,7 +536,8 @@ class MaMuJoCo {
     const mjModel* m = model_.get();
     const mjData* d = data_.get();
     switch (spec_.health) {
-      case detail::Health::always: return true;
+      case detail::Health::always:
+        return true;
       case detail::Health::finite_z_closed: {
         for (int i = 0; i < m->nq; ++i) {
           if (!std::isfinite(d->qpos[i])) return false;
@@ -525,9 +548,10 @@ class MaMuJoCo {
         return spec_.z_lo <= d->qpos[2] && d->qpos[2] <= spec_.z_hi;
       }
       case detail::Health::z1_angle_open:
-        return spec_.z_lo < d->qpos[1] && d->qpos[1] < spec_.z_hi &&
-               spec_.angle_lo < d->qpos[2] && d->qpos[2] < spec_.angle_hi;
-      case detail::Health::z2_open: return spec_.z_lo < d->qpos[2] && d->qpos[2] < spec_.z_hi;
+        return spec_.z_lo < d->qpos[1] && d->qpos[1] < spec_.z_hi && spec_.angle_lo < d->qpos[2] &&
+               d->qpos[2] < spec_.angle_hi;
+      case detail::Health::z2_open:
+        return spec_.z_lo < d->qpos[2] && d->qpos[2] < spec_.z_hi;
     }
     return true;
   }
@@ -579,9 +603,8 @@ class MaMuJoCo {
     }
     std::size_t agent = 0;
     while (agent + 1 < obs_offset_.size() && obs_offset_[agent + 1] <= k) ++agent;
-    return "MaMuJoCo '" + name_ + "': observation entry " +
-           std::to_string(k - obs_offset_[agent]) + " of agent " + std::to_string(agent) +
-           " is not finite";
+    return "MaMuJoCo '" + name_ + "': observation entry " + std::to_string(k - obs_offset_[agent]) +
+           " of agent " + std::to_string(agent) + " is not finite";
   }
 
   std::string name_;
