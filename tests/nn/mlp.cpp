@@ -120,6 +120,8 @@ TEST_CASE("Mlp backward matches central finite differences (double)") {
       {{2, 3}, {Activation::relu}, 3},
       {{5, 4, 7, 1}, {Activation::tanh, Activation::tanh, Activation::relu}, 6},
       {{1, 8, 1}, {Activation::identity, Activation::tanh}, 1},
+      // Large enough (m + n + k >= 20) for the blocked, allocation-free matrix products.
+      {{12, 24, 16, 3}, {Activation::relu, Activation::tanh, Activation::identity}, 10},
   };
   for (const auto& shape : shapes) {
     Mlp<double> net(shape.sizes, shape.acts);

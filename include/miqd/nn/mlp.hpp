@@ -17,6 +17,7 @@
 #include <miqd/core/eigen.hpp>
 #include <miqd/core/error.hpp>
 #include <miqd/nn/activation.hpp>
+#include <miqd/nn/detail/gemm.hpp>
 #include <miqd/nn/layout.hpp>
 
 namespace miqd::nn {
@@ -44,8 +45,9 @@ inline void activate_backward(Activation a, const Eigen::MatrixBase<DY>& y,
   using T = typename DG::Scalar;
   switch (a) {
     case Activation::identity: break;
-    // relu outputs are >= 0, so sign(y) is exactly the 0/1 mask y > 0, and it vectorises.
-    case Activation::relu: g.array() *= y.array().sign(); break;
+    // A select vectorises; multiplying by y.sign() (the same mask) does not in Eigen 3.4
+    // and was 15x slower on 256 x 256.
+    case Activation::relu: g = (y.array() > T(0)).select(g, T(0)); break;
     case Activation::tanh: g.array() *= T(1) - y.array().square(); break;
   }
 }
@@ -59,11 +61,16 @@ struct MlpWorkspace {
   VectorX<T> delta_a, delta_b;      // batch: back-propagated gradients, ping-pong
   std::size_t capacity = 0;         // columns the batch buffers can hold
   std::size_t batch = 0;            // columns of the last forward_batch (0: none yet)
+  // Packing buffers of each layer's three products: W A, G A^T and W^T G.
+  std::vector<GemmPlan<T>> gemm_forward, gemm_weight, gemm_input;
 
   explicit MlpWorkspace(const MlpLayout& layout)
       : ping(static_cast<Eigen::Index>(layout.max_width())),
         pong(static_cast<Eigen::Index>(layout.max_width())),
-        acts(layout.sizes().size()) {}
+        acts(layout.sizes().size()),
+        gemm_forward(layout.num_layers()),
+        gemm_weight(layout.num_layers()),
+        gemm_input(layout.num_layers()) {}
 
   void reserve(const MlpLayout& layout, std::size_t columns) {
     if (columns <= capacity) return;
@@ -172,7 +179,9 @@ class BasicMlp {
     act(0) = x;
     for (std::size_t l = 0; l < layout_.num_layers(); ++l) {
       auto out = act(l + 1);
-      out.noalias() = weight(l) * act(l);
+      ws_.gemm_forward[l].template run<detail::Op::plain, detail::Op::plain>(
+          weight_data(l), out.rows(), act(l).rows(), ws_.acts[l].data(), act(l).rows(),
+          out.cols(), out, false);
       out.colwise() += bias(l);
       detail::activate(layout_.activation(l), out);
     }
@@ -291,6 +300,8 @@ class BasicMlp {
                         static_cast<Eigen::Index>(ws_.batch));
   }
 
+  const T* weight_data(std::size_t l) const noexcept { return params_ + layout_.weight_offset(l); }
+
   void forward_unchecked(const T* x, T* y) {
     const T* in = x;
     const std::size_t last = layout_.num_layers() - 1;
@@ -332,21 +343,25 @@ class BasicMlp {
       if (grad != nullptr) {
         MatrixMap<T> gw(grad + layout_.weight_offset(l), out, in);
         VectorMap<T> gb(grad + layout_.bias_offset(l), out);
+        // dW = G A^T, db = G 1.
+        ws_.gemm_weight[l].template run<detail::Op::plain, detail::Op::transposed>(
+            cur, out, batch, ws_.acts[l].data(), in, batch, gw, accumulate);
         if (accumulate) {
-          gw.noalias() += g * act(l).transpose();
           gb += g.rowwise().sum();
         } else {
-          gw.noalias() = g * act(l).transpose();
           gb = g.rowwise().sum();
         }
       }
+      // dL/dA = W^T G, then through the previous layer's activation.
       if (l > 0) {
         MatrixMap<T> gp(other, in, batch);
-        gp.noalias() = weight(l).transpose() * g;
+        ws_.gemm_input[l].template run<detail::Op::transposed, detail::Op::plain>(
+            weight_data(l), out, in, cur, out, batch, gp, false);
         detail::activate_backward(layout_.activation(l - 1), act(l), gp);
         std::swap(cur, other);
       } else if (dx != nullptr) {
-        dx->noalias() = weight(0).transpose() * g;
+        ws_.gemm_input[0].template run<detail::Op::transposed, detail::Op::plain>(
+            weight_data(0), out, in, cur, out, batch, *dx, false);
       }
     }
   }

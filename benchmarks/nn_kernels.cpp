@@ -1,0 +1,356 @@
+// Microbenchmarks of the miqd::nn kernels, next to this machine's own limits.
+//
+// Cases (float32, each with 1 worker and with 2 workers on 2 cores, one network each):
+//   peak/fma           register-resident FMA loop: the fp32 compute ceiling of a core
+//   peak/eigen_sgemm   1024^2 Eigen matrix product: what a large, well-shaped GEMM reaches
+//   actor/forward      one observation through a 17-64-64-6 actor (relu, relu, tanh)
+//   actor/forward_ref  the same network written as plain Eigen members (no miqd wrapper)
+//   actor/batch256     the actor on a batch of 256 observations
+//   critic/step256     25-256-256-1 relu critic at batch 256: forward, backward (parameter
+//                      and input gradients) and one Adam step
+// Every case reports heap allocations per iteration ("allocs/iter", counted by replacing
+// malloc in this program) and a rate; at the end a table gives the ratios.
+//
+// Build and run (Release, -march=native comes from the benchmarks' CMake target):
+//   cmake -S . -B build/release -DMIQD_BUILD_BENCHMARKS=ON
+//   cmake --build build/release --target bench_nn_kernels
+//   export GLIBC_TUNABLES=glibc.malloc.mmap_threshold=33554432:glibc.malloc.trim_threshold=268435456
+//   build/release/benchmarks/bench_nn_kernels --benchmark_min_time=0.5
+// The tunables keep glibc from returning freed blocks to the OS and faulting them back in;
+// the miqd kernels allocate nothing per call, but Eigen's GEMM allocates its packing buffers
+// per product, so the critic and sgemm rows move with them.
+#include <benchmark/benchmark.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <map>
+#include <string>
+#include <vector>
+
+#if defined(__AVX512F__) || defined(__AVX2__)
+#include <immintrin.h>
+#endif
+
+#include <Eigen/Core>
+
+#include <miqd/core/rng.hpp>
+#include <miqd/nn/adam.hpp>
+#include <miqd/nn/init.hpp>
+#include <miqd/nn/mlp.hpp>
+
+// ---- allocation counting -------------------------------------------------------------
+// glibc lets a program interpose malloc and friends; forwarding to the __libc_ entry
+// points keeps its allocator while counting every call, including Eigen's (which uses
+// malloc, not operator new) and libstdc++'s operator new.
+extern "C" {
+void* __libc_malloc(std::size_t);
+void* __libc_calloc(std::size_t, std::size_t);
+void* __libc_realloc(void*, std::size_t);
+void __libc_free(void*);
+}
+
+namespace {
+std::atomic<std::uint64_t> g_allocations{0};
+}
+
+extern "C" {
+void* malloc(std::size_t n) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return __libc_malloc(n);
+}
+void* calloc(std::size_t k, std::size_t n) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return __libc_calloc(k, n);
+}
+void* realloc(void* p, std::size_t n) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return __libc_realloc(p, n);
+}
+void free(void* p) { __libc_free(p); }
+}
+
+namespace {
+
+using miqd::nn::Activation;
+
+// Heap allocations (all threads) per iteration of the timed loop.
+class AllocationMeter {
+ public:
+  AllocationMeter() : start_(g_allocations.load()) {}
+  void report(benchmark::State& state) const {
+    const double n = static_cast<double>(g_allocations.load() - start_);
+    // Per thread and per iteration: each thread adds its own share, the harness averages.
+    state.counters["allocs/iter"] = benchmark::Counter(
+        n / static_cast<double>(state.threads()), benchmark::Counter::kAvgIterations);
+  }
+
+ private:
+  std::uint64_t start_;
+};
+
+void set_flops(benchmark::State& state, double flops_per_iteration) {
+  state.counters["GFLOP/s"] = benchmark::Counter(
+      flops_per_iteration * static_cast<double>(state.iterations()) * 1e-9,
+      benchmark::Counter::kIsRate);
+}
+
+// ---- machine limits ------------------------------------------------------------------
+
+// FMA throughput: 16 independent accumulators hide the FMA latency (4 cycles, 2 ports:
+// at least 8 chains are needed), and nothing leaves the registers.
+void peak_fma(benchmark::State& state) {
+  constexpr int inner = 1 << 14;
+#if defined(__AVX512F__)
+  constexpr int lanes = 16;
+  __m512 acc[16];
+  for (int k = 0; k < 16; ++k) acc[k] = _mm512_set1_ps(static_cast<float>(k));
+  __m512 a = _mm512_set1_ps(0.999999f), b = _mm512_set1_ps(1e-6f);
+  benchmark::DoNotOptimize(a);
+  benchmark::DoNotOptimize(b);
+  for (auto _ : state) {
+    for (int i = 0; i < inner; ++i) {
+      for (int k = 0; k < 16; ++k) acc[k] = _mm512_fmadd_ps(acc[k], a, b);
+    }
+  }
+  float out = 0;
+  alignas(64) float tmp[16];
+  for (int k = 0; k < 16; ++k) {
+    _mm512_store_ps(tmp, acc[k]);
+    for (float t : tmp) out += t;
+  }
+#elif defined(__AVX2__)
+  constexpr int lanes = 8;
+  __m256 acc[16];
+  for (int k = 0; k < 16; ++k) acc[k] = _mm256_set1_ps(static_cast<float>(k));
+  __m256 a = _mm256_set1_ps(0.999999f), b = _mm256_set1_ps(1e-6f);
+  benchmark::DoNotOptimize(a);
+  benchmark::DoNotOptimize(b);
+  for (auto _ : state) {
+    for (int i = 0; i < inner; ++i) {
+      for (int k = 0; k < 16; ++k) acc[k] = _mm256_fmadd_ps(acc[k], a, b);
+    }
+  }
+  float out = 0;
+  alignas(32) float tmp[8];
+  for (int k = 0; k < 16; ++k) {
+    _mm256_store_ps(tmp, acc[k]);
+    for (float t : tmp) out += t;
+  }
+#else
+  constexpr int lanes = 1;
+  float acc[16];
+  for (int k = 0; k < 16; ++k) acc[k] = static_cast<float>(k);
+  float a = 0.999999f, b = 1e-6f;
+  benchmark::DoNotOptimize(a);
+  for (auto _ : state) {
+    for (int i = 0; i < inner; ++i) {
+      for (int k = 0; k < 16; ++k) acc[k] = std::fma(acc[k], a, b);
+    }
+  }
+  float out = 0;
+  for (float v : acc) out += v;
+#endif
+  benchmark::DoNotOptimize(out);
+  set_flops(state, 2.0 * 16 * lanes * inner);
+}
+BENCHMARK(peak_fma)->Name("peak/fma")->UseRealTime()->Threads(1)->Threads(2);
+
+void peak_eigen_sgemm(benchmark::State& state) {
+  const Eigen::Index n = 1024;
+  Eigen::MatrixXf a = Eigen::MatrixXf::Random(n, n), b = Eigen::MatrixXf::Random(n, n), c(n, n);
+  c.noalias() = a * b;  // warm-up
+  AllocationMeter meter;
+  for (auto _ : state) {
+    c.noalias() = a * b;
+    benchmark::DoNotOptimize(c.data());
+    benchmark::ClobberMemory();
+  }
+  meter.report(state);
+  set_flops(state, 2.0 * static_cast<double>(n) * static_cast<double>(n) * static_cast<double>(n));
+}
+BENCHMARK(peak_eigen_sgemm)->Name("peak/eigen_sgemm1024")->UseRealTime()->Threads(1)->Threads(2)
+    ->Unit(benchmark::kMillisecond);
+
+// ---- actor ---------------------------------------------------------------------------
+
+miqd::nn::Mlp<float> make_actor(std::uint64_t seed) {
+  miqd::nn::Mlp<float> actor({17, 64, 64, 6}, {Activation::relu, Activation::relu, Activation::tanh});
+  miqd::Rng rng(seed);
+  miqd::nn::init_uniform_fan_in(actor, rng);
+  return actor;
+}
+
+constexpr double actor_flops = 2.0 * (17 * 64 + 64 * 64 + 64 * 6);
+
+void actor_forward(benchmark::State& state) {
+  auto actor = make_actor(static_cast<std::uint64_t>(state.thread_index()) + 1);
+  Eigen::VectorXf obs = Eigen::VectorXf::Random(17), action(6);
+  actor.forward(obs, action);
+  AllocationMeter meter;
+  for (auto _ : state) {
+    actor.forward(obs, action);
+    benchmark::DoNotOptimize(action.data());
+    benchmark::ClobberMemory();
+    obs(0) = action(0);  // a data dependence between calls, as in a rollout
+  }
+  meter.report(state);
+  state.SetItemsProcessed(state.iterations());
+  set_flops(state, actor_flops);
+}
+BENCHMARK(actor_forward)->Name("actor/forward")->UseRealTime()->Threads(1)->Threads(2);
+
+// The reference: the same computation on plain Eigen members, no layout or views.
+void actor_forward_ref(benchmark::State& state) {
+  auto actor = make_actor(static_cast<std::uint64_t>(state.thread_index()) + 1);
+  const Eigen::MatrixXf w0 = actor.weight(0), w1 = actor.weight(1), w2 = actor.weight(2);
+  const Eigen::VectorXf b0 = actor.bias(0), b1 = actor.bias(1), b2 = actor.bias(2);
+  Eigen::VectorXf obs = Eigen::VectorXf::Random(17), h0(64), h1(64), action(6);
+  AllocationMeter meter;
+  for (auto _ : state) {
+    h0.noalias() = w0 * obs;
+    h0 += b0;
+    h0 = h0.cwiseMax(0.0f);
+    h1.noalias() = w1 * h0;
+    h1 += b1;
+    h1 = h1.cwiseMax(0.0f);
+    action.noalias() = w2 * h1;
+    action += b2;
+    action = action.array().tanh();
+    benchmark::DoNotOptimize(action.data());
+    benchmark::ClobberMemory();
+    obs(0) = action(0);
+  }
+  meter.report(state);
+  state.SetItemsProcessed(state.iterations());
+  set_flops(state, actor_flops);
+}
+BENCHMARK(actor_forward_ref)->Name("actor/forward_ref")->UseRealTime()->Threads(1)->Threads(2);
+
+void actor_batch(benchmark::State& state) {
+  constexpr Eigen::Index batch = 256;
+  auto actor = make_actor(static_cast<std::uint64_t>(state.thread_index()) + 1);
+  Eigen::MatrixXf obs = Eigen::MatrixXf::Random(17, batch), actions(6, batch);
+  actor.forward_batch(obs, actions);
+  AllocationMeter meter;
+  for (auto _ : state) {
+    actor.forward_batch(obs, actions);
+    benchmark::DoNotOptimize(actions.data());
+    benchmark::ClobberMemory();
+  }
+  meter.report(state);
+  state.SetItemsProcessed(state.iterations() * batch);  // observations
+  set_flops(state, actor_flops * batch);
+}
+BENCHMARK(actor_batch)->Name("actor/batch256")->UseRealTime()->Threads(1)->Threads(2)
+    ->Unit(benchmark::kMicrosecond);
+
+// ---- critic --------------------------------------------------------------------------
+
+void critic_step(benchmark::State& state) {
+  constexpr Eigen::Index batch = 256;
+  miqd::nn::Mlp<float> critic({25, 256, 256, 1},
+                              {Activation::relu, Activation::relu, Activation::identity});
+  miqd::Rng rng(static_cast<std::uint64_t>(state.thread_index()) + 7);
+  miqd::nn::init_uniform_fan_in(critic, rng);
+  miqd::nn::Adam<float> adam(critic.num_parameters(), {.lr = 1e-5});
+  Eigen::MatrixXf x = Eigen::MatrixXf::Random(25, batch), y = Eigen::MatrixXf::Random(1, batch);
+  Eigen::MatrixXf dy(1, batch), dx(25, batch);
+  Eigen::VectorXf grad(critic.num_parameters());
+  auto step = [&] {
+    dy = critic.forward_batch(x) - y;
+    dy *= 2.0f / batch;
+    critic.backward(dy, grad, dx);
+    adam.step(critic.parameter_span(), grad);
+  };
+  step();
+  AllocationMeter meter;
+  for (auto _ : state) {
+    step();
+    benchmark::DoNotOptimize(critic.parameter_span().data());
+    benchmark::ClobberMemory();
+  }
+  meter.report(state);
+  state.SetItemsProcessed(state.iterations());
+  // Forward 2*in*out*batch per layer; backward twice that (weight and input gradients).
+  const double forward = 2.0 * batch * (25 * 256 + 256 * 256 + 256 * 1);
+  set_flops(state, 3.0 * forward);
+}
+BENCHMARK(critic_step)->Name("critic/step256")->UseRealTime()->Threads(1)->Threads(2)
+    ->Unit(benchmark::kMicrosecond);
+
+// ---- summary -------------------------------------------------------------------------
+
+// Shows the console table as usual and keeps each run's counters for the ratios.
+class SummaryReporter : public benchmark::ConsoleReporter {
+ public:
+  void ReportRuns(const std::vector<Run>& runs) override {
+    ConsoleReporter::ReportRuns(runs);
+    for (const auto& run : runs) {
+      if (run.error_occurred || run.run_type != Run::RT_Iteration) continue;
+      Entry e;
+      e.ns_per_iter = run.GetAdjustedRealTime() * multiplier(run.time_unit);
+      for (const auto& [name, counter] : run.counters) e.counters[name] = counter.value;
+      results_[run.run_name.function_name + "/t" + std::to_string(run.threads)] = e;
+    }
+  }
+
+  void print_summary() const {
+    auto get = [&](const std::string& key, const std::string& counter) -> double {
+      auto it = results_.find(key);
+      if (it == results_.end()) return std::nan("");
+      if (counter.empty()) return it->second.ns_per_iter;
+      auto c = it->second.counters.find(counter);
+      return c == it->second.counters.end() ? std::nan("") : c->second;
+    };
+    const double peak1 = get("peak/fma/t1", "GFLOP/s"), peak2 = get("peak/fma/t2", "GFLOP/s");
+    std::printf("\nSummary (GFLOP/s are aggregate over workers; 2w/1w = throughput ratio)\n");
+    std::printf("  %-24s %12s %12s %10s %10s %8s\n", "case", "1w", "2w", "1w/peak", "2w/peak",
+                "2w/1w");
+    for (const char* name : {"peak/fma", "peak/eigen_sgemm1024", "actor/forward",
+                             "actor/forward_ref", "actor/batch256", "critic/step256"}) {
+      const double g1 = get(std::string(name) + "/t1", "GFLOP/s");
+      const double g2 = get(std::string(name) + "/t2", "GFLOP/s");
+      std::printf("  %-24s %12.1f %12.1f %9.0f%% %9.0f%% %8.2f\n", name, g1, g2,
+                  100.0 * g1 / peak1, 100.0 * g2 / peak2, g2 / g1);
+    }
+    std::printf("  actor/forward: %.0f ns per call (1 worker); plain-Eigen reference %.0f ns; "
+                "allocations per call %.2f\n",
+                get("actor/forward/t1", ""), get("actor/forward_ref/t1", ""),
+                get("actor/forward/t1", "allocs/iter"));
+    std::printf("  critic/step256: %.0f us per step (1 worker), %.2f allocations per step "
+                "(Eigen GEMM packing buffers)\n",
+                get("critic/step256/t1", "") * 1e-3, get("critic/step256/t1", "allocs/iter"));
+  }
+
+ private:
+  struct Entry {
+    double ns_per_iter = 0;
+    std::map<std::string, double> counters;
+  };
+  static double multiplier(benchmark::TimeUnit unit) {
+    switch (unit) {
+      case benchmark::kNanosecond: return 1.0;
+      case benchmark::kMicrosecond: return 1e3;
+      case benchmark::kMillisecond: return 1e6;
+      case benchmark::kSecond: return 1e9;
+    }
+    return 1.0;
+  }
+  std::map<std::string, Entry> results_;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  SummaryReporter reporter;
+  benchmark::RunSpecifiedBenchmarks(&reporter);
+  reporter.print_summary();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -1,0 +1,124 @@
+/**
+ * @file
+ * @brief Allocation-free matrix products for the batch passes of miqd::nn::Mlp.
+ *
+ * Eigen 3.4 allocates the packing buffers of a general matrix product on every call once
+ * they exceed EIGEN_STACK_ALLOCATION_LIMIT (128 KiB), which a 256 x 256 x 256 float
+ * product does. With glibc's default thresholds each of those allocations is an mmap and
+ * the pages fault back in: on the project's machine that made a critic step about 3x
+ * slower. A GemmPlan owns the packing buffers (sized once, for the largest shape a call
+ * site sees) and calls Eigen's own blocked kernel with them, so the result is Eigen's
+ * arithmetic without the allocations. The kernel is reached through Eigen's internal
+ * interface, which is stable across the 3.4 series; other versions use plain products.
+ */
+#pragma once
+
+#include <algorithm>
+#include <cstddef>
+#include <memory>
+
+#include <Eigen/Core>
+
+#if EIGEN_VERSION_AT_LEAST(3, 4, 0) && !EIGEN_VERSION_AT_LEAST(3, 4, 90)
+#define MIQD_NN_GEMM_PLAN 1
+#else
+#define MIQD_NN_GEMM_PLAN 0
+#endif
+
+namespace miqd::nn::detail {
+
+/// Storage order of an operand as seen by the product (a transposed column-major matrix
+/// is a row-major one over the same memory).
+enum class Op { plain, transposed };
+
+template <class T>
+class GemmPlan {
+ public:
+  GemmPlan() = default;
+  // The buffers belong to one workspace; a copied workspace plans its own on first use.
+  GemmPlan(const GemmPlan&) {}
+  GemmPlan& operator=(const GemmPlan&) {
+    reset();
+    return *this;
+  }
+  GemmPlan(GemmPlan&&) noexcept = default;
+  GemmPlan& operator=(GemmPlan&&) noexcept = default;
+  ~GemmPlan() = default;
+
+  /// Sizes the buffers for products of up to m x n with inner dimension k.
+  void reserve(Eigen::Index m, Eigen::Index n, Eigen::Index k) {
+#if MIQD_NN_GEMM_PLAN
+    if (blocking_ && m <= m_ && n <= n_ && k <= k_) return;
+    m_ = std::max(m, m_);
+    n_ = std::max(n, n_);
+    k_ = std::max(k, k_);
+    blocking_ = std::make_unique<Blocking>(m_, n_, k_, 1, true);
+    blocking_->allocateAll();
+#else
+    (void)m, (void)n, (void)k;
+#endif
+  }
+
+  void reset() noexcept {
+#if MIQD_NN_GEMM_PLAN
+    blocking_.reset();
+    m_ = n_ = k_ = 0;
+#endif
+  }
+
+  /**
+   * C = op(A) * op(B) (accumulate: C += ...), all column-major with unit inner stride.
+   * A is `a_rows x a_cols` in memory (leading dimension a_rows), likewise B; C is m x n.
+   */
+  template <Op OpA, Op OpB, class DC>
+  void run(const T* a, Eigen::Index a_rows, Eigen::Index a_cols, const T* b, Eigen::Index b_rows,
+           Eigen::Index b_cols, Eigen::MatrixBase<DC>& c, bool accumulate) {
+    using ConstMap = Eigen::Map<const Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>>;
+    const Eigen::Index m = OpA == Op::plain ? a_rows : a_cols;
+    const Eigen::Index k = OpA == Op::plain ? a_cols : a_rows;
+    const Eigen::Index n = OpB == Op::plain ? b_cols : b_rows;
+    ConstMap ma(a, a_rows, a_cols), mb(b, b_rows, b_cols);
+#if MIQD_NN_GEMM_PLAN
+    // Eigen's product turns into a matrix-vector or coefficient-wise product below these
+    // sizes; there it allocates nothing, so the plain expression is used.
+    const bool blocked = m > 1 && n > 1 && k > 0 && m + n + k >= EIGEN_GEMM_TO_COEFFBASED_THRESHOLD;
+    if (blocked) {
+      reserve(m, n, k);
+      if (!accumulate) c.setZero();
+      constexpr int lhs_order = OpA == Op::plain ? Eigen::ColMajor : Eigen::RowMajor;
+      constexpr int rhs_order = OpB == Op::plain ? Eigen::ColMajor : Eigen::RowMajor;
+      Eigen::internal::general_matrix_matrix_product<Eigen::Index, T, lhs_order, false, T,
+                                                     rhs_order, false, Eigen::ColMajor, 1>::
+          run(m, n, k, a, a_rows, b, b_rows, c.derived().data(), 1, c.derived().outerStride(),
+              T(1), *blocking_, nullptr);
+      return;
+    }
+#endif
+    auto assign = [&](const auto& lhs, const auto& rhs) {
+      if (accumulate) {
+        c.noalias() += lhs * rhs;
+      } else {
+        c.noalias() = lhs * rhs;
+      }
+    };
+    if constexpr (OpA == Op::plain && OpB == Op::plain) {
+      assign(ma, mb);
+    } else if constexpr (OpA == Op::plain) {
+      assign(ma, mb.transpose());
+    } else if constexpr (OpB == Op::plain) {
+      assign(ma.transpose(), mb);
+    } else {
+      assign(ma.transpose(), mb.transpose());
+    }
+  }
+
+ private:
+#if MIQD_NN_GEMM_PLAN
+  using Blocking = Eigen::internal::gemm_blocking_space<Eigen::ColMajor, T, T, Eigen::Dynamic,
+                                                        Eigen::Dynamic, Eigen::Dynamic>;
+  std::unique_ptr<Blocking> blocking_;
+  Eigen::Index m_ = 0, n_ = 0, k_ = 0;
+#endif
+};
+
+}  // namespace miqd::nn::detail
