@@ -89,6 +89,18 @@ struct TaskOptions {
  *   positive margins. Feet: HalfCheetah bfoot, ffoot capsules; Walker2d foot, foot_left
  *   capsules; Ant the four lower-leg capsules, legs 1 to 4; Humanoid the right_foot, then
  *   left_foot spheres (shins not counted).
+ * - Sizes (per-agent observation with obs_k = 0 / 1, per-agent action, state, feet):
+ *
+ *   | task            | observation            | action | state | feet |
+ *   |-----------------|------------------------|--------|-------|------|
+ *   | halfcheetah-2x3 | 11, 11 / 12, 12        | 3, 3   | 17    | 2    |
+ *   | halfcheetah-6x1 | 7 each / 9, 9, 8, 9, 9, 8 | 1 each | 17 | 2    |
+ *   | ant-2x4         | 61, 61 / 63, 63        | 4, 4   | 27    | 4    |
+ *   | ant-4x2         | 39 each / 42 each      | 2 each | 27    | 4    |
+ *   | walker2d-2x3    | 11, 11 / 12, 12        | 3, 3   | 17    | 2    |
+ *   | humanoid-9x8    | 236, 167 / 242, 170    | 9, 8   | 376   | 2    |
+ *
+ *   The obs_k = 1 sizes are those of Gymnasium-Robotics' MaMuJoCo (mamujoco_v1).
  * - Reward and termination are those of Gymnasium v4, including the healthy reward being
  *   paid on the terminating step.
  * - An invalid step (non-finite action, a MuJoCo bad-number warning, a non-finite
