@@ -207,6 +207,17 @@ TEST_CASE("checkpoint: atomic replace keeps the previous file, failures overwrit
   CHECK(latest.fallback_reason.find("truncated") != std::string::npos);
   CHECK(miqd::io::read_file(path) == bytes);
 
+  // A write that fails (here: the temporary's name is taken by a folder) leaves both the
+  // checkpoint and its .prev exactly as they were.
+  miqd::io::write_checkpoint(path, sample(5));
+  const auto before = miqd::io::read_file(path), before_prev = miqd::io::read_file(prev);
+  fs::create_directory(dir / "checkpoint.bin.tmp");
+  CHECK_THROWS_WITH_AS(miqd::io::write_checkpoint(path, sample(6)), doctest::Contains("checkpoint.bin.tmp"),
+                       miqd::io::IoError);
+  CHECK(miqd::io::read_file(path) == before);
+  CHECK(miqd::io::read_file(prev) == before_prev);
+  fs::remove(dir / "checkpoint.bin.tmp");
+
   // Writing into a folder that does not exist fails and creates nothing.
   CHECK_THROWS_AS(miqd::io::write_checkpoint(dir / "missing" / "ck.bin", sample(4)), miqd::io::IoError);
   CHECK_FALSE(fs::exists(dir / "missing"));
