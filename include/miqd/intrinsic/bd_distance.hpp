@@ -77,12 +77,15 @@ class BdDistance {
   /// Hyper-parameter type.
   using params_type = BdDistanceParams;
 
+  /// @brief A reward with the default hyper-parameters (lengthscale 0.1, episode descriptors).
+  BdDistance() : BdDistance(params_type{}) {}
+
   /**
    * @brief A reward with the given hyper-parameters.
    * @param params hyper-parameters.
    * @throws ConfigError when the lengthscale is not positive and finite.
    */
-  explicit BdDistance(params_type params = {}) : params_(params) {
+  explicit BdDistance(params_type params) : params_(params) {
     if (!(params_.lengthscale > 0) || !std::isfinite(params_.lengthscale)) {
       throw ConfigError("intrinsic::BdDistance: lengthscale must be positive and finite, got " +
                         std::to_string(params_.lengthscale));

@@ -42,12 +42,12 @@ namespace miqd::intrinsic {
  * @brief Hyper-parameters of Mine.
  *
  * The statistics network is 256-256 ReLU, the critic width used throughout MIQD and its
- * baselines. The learning rate 1e-4 is the Adam step size of the MINE paper's experiments
- * (Belghazi et al., 2018): the Donsker-Varadhan gradient has a heavy-tailed marginal term
- * (weights exp(T)), and a smaller step than the critic's 3e-4 keeps the estimate from
- * oscillating; small networks on easy problems (tests) train well with 1e-3. The
- * moving-average rate 0.01 is the MINE paper's "small learning rate" for the running
- * denominator.
+ * baselines. The learning rate 1e-4 is deliberately below the critic's 3e-4: the
+ * Donsker-Varadhan gradient weights marginal samples by exp(T), a heavy-tailed factor, and
+ * a small Adam step keeps the estimate (hence the reward the critic sees) from
+ * oscillating while the critic learns from it. Small networks on easy problems train well
+ * with 1e-3 (the tests use it). The moving-average rate alpha = 0.01 is the "small"
+ * rate the MINE paper's bias correction calls for, and the usual value in MINE code.
  */
 struct MineParams {
   std::vector<std::size_t> hidden = {256, 256};  ///< hidden widths of T (ReLU), at least one
@@ -285,16 +285,16 @@ class Mine {
                                      static_cast<std::size_t>(z.cols()), z_size_, n);
     intrinsic::detail::check_out("intrinsic::Mine::statistics", static_cast<std::size_t>(out.rows()),
                                  static_cast<std::size_t>(out.cols()), n);
-    shape_input(n);
+    shape(pair_input_, x_size_ + z_size_, n);
     const auto xs = static_cast<Eigen::Index>(x_size_);
     const auto zs = static_cast<Eigen::Index>(z_size_);
-    input_.topRows(xs) = x;
+    pair_input_.topRows(xs) = x;
     if (z.cols() == 1) {
-      input_.bottomRows(zs).colwise() = z.col(0);
+      pair_input_.bottomRows(zs).colwise() = z.col(0);
     } else {
-      input_.bottomRows(zs) = z;
+      pair_input_.bottomRows(zs) = z;
     }
-    out = net_.forward_batch(input_);
+    out = net_.forward_batch(pair_input_);
   }
 
   /**
@@ -466,10 +466,10 @@ class Mine {
     }
   }
 
-  void shape_input(std::size_t cols) {
-    const auto rows = static_cast<Eigen::Index>(x_size_ + z_size_);
+  static void shape(matrix_type& m, std::size_t rows, std::size_t cols) {
+    const auto r = static_cast<Eigen::Index>(rows);
     const auto c = static_cast<Eigen::Index>(cols);
-    if (input_.rows() != rows || input_.cols() != c) input_.resize(rows, c);
+    if (m.rows() != r || m.cols() != c) m.resize(r, c);
   }
 
   // [states; actions] of a batch, into a reused buffer.
@@ -486,9 +486,7 @@ class Mine {
       throw DimensionError("intrinsic::Mine: the batch's states and actions must have " +
                            std::to_string(n) + " columns");
     }
-    if (xbuf_.rows() != static_cast<Eigen::Index>(x_size_) || xbuf_.cols() != n) {
-      xbuf_.resize(static_cast<Eigen::Index>(x_size_), n);
-    }
+    shape(xbuf_, x_size_, batch.size());
     xbuf_.topRows(static_cast<Eigen::Index>(s)) = batch.states;
     xbuf_.bottomRows(static_cast<Eigen::Index>(u)) = batch.actions;
     return xbuf_;
@@ -504,7 +502,7 @@ class Mine {
     miqd::detail::check_size("intrinsic::Mine: z columns", static_cast<std::size_t>(z.cols()), n);
     miqd::detail::check_size("intrinsic::Mine: permutation", perm.size(), n);
     if (n < 2) throw DimensionError(std::string(who) + ": needs at least 2 pairs, got " + std::to_string(n));
-    shape_input(2 * n);
+    shape(input_, x_size_ + z_size_, 2 * n);
     const auto xs = static_cast<Eigen::Index>(x_size_);
     const auto zs = static_cast<Eigen::Index>(z_size_);
     const auto nn_ = static_cast<Eigen::Index>(n);
@@ -551,8 +549,10 @@ class Mine {
   bool has_mean_ = false;
   double log_mean_ = 0.0;
   std::uint64_t steps_ = 0;
-  // Reused buffers: no allocation per step once the batch size is fixed.
-  matrix_type input_, dy_, xbuf_;
+  // Reused buffers: no allocation per step once the batch sizes are fixed. Training
+  // (2n columns) and rewards (n columns) keep separate inputs so that alternating them
+  // does not reallocate.
+  matrix_type input_, pair_input_, dy_, xbuf_;
   VectorX<T> grad_;
   std::vector<std::size_t> perm_;
 };
