@@ -293,6 +293,7 @@ class SummaryReporter : public benchmark::ConsoleReporter {
       if (run.error_occurred || run.run_type != Run::RT_Iteration) continue;
       Entry e;
       e.ns_per_iter = run.GetAdjustedRealTime() * multiplier(run.time_unit);
+      e.cpu_ns_per_iter = run.GetAdjustedCPUTime() * multiplier(run.time_unit);
       for (const auto& [name, counter] : run.counters) e.counters[name] = counter.value;
       results_[run.run_name.function_name + "/t" + std::to_string(run.threads)] = e;
     }
@@ -303,32 +304,41 @@ class SummaryReporter : public benchmark::ConsoleReporter {
       auto it = results_.find(key);
       if (it == results_.end()) return std::nan("");
       if (counter.empty()) return it->second.ns_per_iter;
+      if (counter == "cpu") return it->second.cpu_ns_per_iter;
       auto c = it->second.counters.find(counter);
       return c == it->second.counters.end() ? std::nan("") : c->second;
     };
     const double peak1 = get("peak/fma/t1", "GFLOP/s"), peak2 = get("peak/fma/t2", "GFLOP/s");
-    std::printf("\nSummary (GFLOP/s are aggregate over workers; 2w/1w = throughput ratio)\n");
-    std::printf("  %-24s %12s %12s %10s %10s %8s\n", "case", "1w", "2w", "1w/peak", "2w/peak",
-                "2w/1w");
+    // On a shared machine the wall clock also counts other processes' time slices; the
+    // "1w cpu" columns rescale the single-worker rate by this thread's own CPU time.
+    const double peak1_cpu = peak1 * get("peak/fma/t1", "") / get("peak/fma/t1", "cpu");
+    std::printf("\nSummary (GFLOP/s, aggregate over workers; 2w/1w = throughput ratio)\n");
+    std::printf("  %-22s %9s %9s %9s %9s %9s %9s %7s\n", "case", "1w", "2w", "1w/peak", "2w/peak",
+                "1w cpu", "cpu/peak", "2w/1w");
     for (const char* name : {"peak/fma", "peak/eigen_sgemm1024", "actor/forward",
                              "actor/forward_ref", "actor/batch256", "critic/step256"}) {
       const double g1 = get(std::string(name) + "/t1", "GFLOP/s");
       const double g2 = get(std::string(name) + "/t2", "GFLOP/s");
-      std::printf("  %-24s %12.1f %12.1f %9.0f%% %9.0f%% %8.2f\n", name, g1, g2,
-                  100.0 * g1 / peak1, 100.0 * g2 / peak2, g2 / g1);
+      const std::string t1 = std::string(name) + "/t1";
+      const double g1_cpu = g1 * get(t1, "") / get(t1, "cpu");
+      std::printf("  %-22s %9.1f %9.1f %8.0f%% %8.0f%% %9.1f %8.0f%% %7.2f\n", name, g1, g2,
+                  100.0 * g1 / peak1, 100.0 * g2 / peak2, g1_cpu, 100.0 * g1_cpu / peak1_cpu,
+                  g2 / g1);
     }
-    std::printf("  actor/forward: %.0f ns per call (1 worker); plain-Eigen reference %.0f ns; "
-                "allocations per call %.2f\n",
-                get("actor/forward/t1", ""), get("actor/forward_ref/t1", ""),
+    std::printf("  actor/forward: %.0f ns per call (cpu %.0f ns), plain-Eigen reference %.0f ns "
+                "(cpu %.0f ns); %.2f allocations per call\n",
+                get("actor/forward/t1", ""), get("actor/forward/t1", "cpu"),
+                get("actor/forward_ref/t1", ""), get("actor/forward_ref/t1", "cpu"),
                 get("actor/forward/t1", "allocs/iter"));
-    std::printf("  critic/step256: %.0f us per step (1 worker), %.2f allocations per step "
-                "(Eigen GEMM packing buffers)\n",
-                get("critic/step256/t1", "") * 1e-3, get("critic/step256/t1", "allocs/iter"));
+    std::printf("  critic/step256: %.0f us per step (cpu %.0f us); %.2f allocations per step\n",
+                get("critic/step256/t1", "") * 1e-3, get("critic/step256/t1", "cpu") * 1e-3,
+                get("critic/step256/t1", "allocs/iter"));
   }
 
  private:
   struct Entry {
     double ns_per_iter = 0;
+    double cpu_ns_per_iter = 0;
     std::map<std::string, double> counters;
   };
   static double multiplier(benchmark::TimeUnit unit) {

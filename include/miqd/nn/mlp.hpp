@@ -179,10 +179,12 @@ class BasicMlp {
     act(0) = x;
     for (std::size_t l = 0; l < layout_.num_layers(); ++l) {
       auto out = act(l + 1);
+      // Start from the bias and accumulate W A onto it: one pass over the output fewer
+      // than zeroing, multiplying and then adding the bias.
+      out.colwise() = bias(l);
       ws_.gemm_forward[l].template run<detail::Op::plain, detail::Op::plain>(
           weight_data(l), out.rows(), act(l).rows(), ws_.acts[l].data(), act(l).rows(),
-          out.cols(), out, false);
-      out.colwise() += bias(l);
+          out.cols(), out, true);
       detail::activate(layout_.activation(l), out);
     }
     return ConstMatrixMap<T>(ws_.acts.back().data(), static_cast<Eigen::Index>(output_size()),
