@@ -10,6 +10,7 @@
 #include <memory>
 #include <span>
 #include <string>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -130,8 +131,9 @@ struct ActorStepWorkspace {
 // Returns the batch mean of Q_1 before the step.
 template <class T, class Optimiser>
 double team_actor_step(TeamBatchActor<T>& actor, CriticActionGradient<T>& critic_grad,
-                       const Batch<T>& batch, const Eigen::Ref<const MatrixX<T>>& d,
-                       std::span<T> params, Optimiser& opt, ActorStepWorkspace<T>& ws,
+                       const Batch<T>& batch,
+                       const std::type_identity_t<Eigen::Ref<const MatrixX<T>>>& d,
+                       std::type_identity_t<std::span<T>> params, Optimiser& opt, ActorStepWorkspace<T>& ws,
                        std::size_t action_size) {
   const auto n = batch.observations.cols();
   if (ws.actions.cols() != n) {

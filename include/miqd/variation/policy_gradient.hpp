@@ -1,0 +1,334 @@
+// SPDX-License-Identifier: MIT
+/**
+ * @file
+ * @brief variation::PolicyGradient: the policy-gradient variation operator of PGA-ME and
+ * MIQD, which moves every agent's actor of a team up a centralised critic (paper eq. 9).
+ */
+#pragma once
+
+#include <cstddef>
+#include <memory>
+#include <mutex>
+#include <span>
+#include <string>
+#include <type_traits>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include <miqd/core/eigen.hpp>
+#include <miqd/core/error.hpp>
+#include <miqd/core/rng.hpp>
+#include <miqd/nn/adam.hpp>
+#include <miqd/nn/team.hpp>
+#include <miqd/parallel/thread_pool.hpp>
+#include <miqd/rl/detail/team_actor.hpp>
+#include <miqd/rl/replay_buffer.hpp>
+#include <miqd/rl/twin_critic.hpp>
+
+namespace miqd::variation {
+
+/**
+ * @brief Hyper-parameters of PolicyGradient; the defaults are QDax PGA-ME's
+ * (`num_pg_training_steps` 100, policy learning rate 1e-3, transition batch 256).
+ *
+ * The original PGA-ME configurations used 10 steps (Nilsson & Cully, 2021); DCG-ME uses
+ * 150 steps and lr 5e-3 in its notebooks.
+ */
+struct PolicyGradientParams {
+  std::size_t steps = 100;       ///< Adam steps per offspring
+  double learning_rate = 1e-3;   ///< Adam learning rate of the offspring's actors
+  double adam_beta1 = 0.9;       ///< Adam first-moment decay
+  double adam_beta2 = 0.999;     ///< Adam second-moment decay
+  double adam_epsilon = 1e-8;    ///< Adam denominator offset
+  std::size_t batch_size = 256;  ///< transitions sampled per step
+};
+
+/**
+ * @brief Policy-gradient variation: a parent team climbs dQ_1/du for a fixed number of
+ * Adam steps on replay-buffer batches (PGA-ME's PG operator, extended to teams as MIQD's
+ * eq. 9).
+ *
+ * @code{.cpp}
+ * miqd::variation::PolicyGradient<> pg(team_layout);          // 100 steps, lr 1e-3
+ * pg.apply(rng, parent, child, critic, buffer);                // one offspring
+ * pg.apply_batch(rng, parents, children, critic, buffer, pool); // B offspring in parallel
+ * @endcode
+ *
+ * For each step a batch (s, o) is drawn uniformly from the buffer, the joint action is
+ * u = [pi_1(o_1); ...; pi_N(o_N)] from the offspring's *current* actors, and every agent's
+ * actor takes one Adam step on -mean Q_1(s, u, d*) through its own action slice of dQ_1/du,
+ * the others' actions coming from their own actors (paper eq. 9; Nilsson & Cully, 2021,
+ * "Policy gradient assisted MAP-Elites", GECCO). `d*` is the optional target descriptor
+ * of a conditioned critic (MIQD's fd*, DCG-ME's target descriptor), repeated over the
+ * batch; a plain critic takes none. Each offspring starts from fresh Adam moments (as QDax
+ * does since its PR #104), so offspring never influence one another.
+ *
+ * **Reproducibility.** Offspring i of apply_batch() draws its batches from `rng.split(i)`
+ * and runs in a workspace no other offspring uses at the same time, which holds nothing
+ * from one offspring to the next. The children therefore do not depend on the number of
+ * threads nor on scheduling. (Unlike QDax after its PR #224, offspring do not share
+ * minibatches: sharing would couple them to their order in the batch.)
+ *
+ * The critic and the buffer are only read, so several offspring use them concurrently;
+ * neither may be modified while apply_batch() runs.
+ *
+ * @tparam T scalar type.
+ */
+template <class T = Scalar>
+class PolicyGradient {
+ public:
+  /**
+   * @brief An operator for teams of the given layout.
+   * @param layout each agent's actor and its slice of the flat team vector.
+   * @param params hyper-parameters.
+   * @throws ConfigError when `steps`, `batch_size` or the learning rate is not positive.
+   */
+  explicit PolicyGradient(const nn::TeamLayout& layout, PolicyGradientParams params = {})
+      : shape_(std::make_shared<const rl::detail::TeamShape>(layout)), params_(params) {
+    if (params_.steps == 0 || params_.batch_size == 0 || !(params_.learning_rate > 0.0)) {
+      throw ConfigError("PolicyGradient: steps, batch_size and learning_rate must be positive "
+                        "(got " + std::to_string(params_.steps) + ", " +
+                        std::to_string(params_.batch_size) + ", " +
+                        std::to_string(params_.learning_rate) + ")");
+    }
+  }
+
+  /// The hyper-parameters.
+  [[nodiscard]] const PolicyGradientParams& params() const noexcept { return params_; }
+  /// The team layout.
+  [[nodiscard]] const nn::TeamLayout& layout() const noexcept { return shape_->layout; }
+
+  /**
+   * @brief One offspring: `child` = `parent` after params().steps policy-gradient steps.
+   * @param rng stream for the batches.
+   * @param parent the parent's flat team vector.
+   * @param child output, same size; may be the same span as `parent`.
+   * @param critic the critic whose head Q_1 is climbed.
+   * @param buffer the replay buffer batches are drawn from.
+   * @param target_descriptor d* for a conditioned critic (conditioning_size values), empty
+   *        for a plain critic.
+   * @throws DimensionError when a size does not match the layout, the critic or the buffer.
+   * @throws ConfigError when the buffer is empty or a conditioned critic gets no d*.
+   */
+  void apply(Rng& rng, std::span<const T> parent, std::span<T> child,
+             const rl::TwinCritic<T>& critic, const rl::ReplayBuffer<T>& buffer,
+             std::span<const T> target_descriptor = {}) {
+    check(critic, buffer);
+    if (workspaces_.empty()) workspaces_.push_back(std::make_unique<Workspace>(shape_, params_));
+    run(*workspaces_.front(), rng, parent, child, critic, buffer, target_descriptor);
+  }
+
+  /**
+   * @brief B independent offspring on a thread pool: column i of `children` is column i of
+   * `parents` improved with the stream `rng.split(i)`.
+   * @param rng root stream (not advanced; the caller advances it between iterations).
+   * @param parents flat team vectors, one per column (num_parameters x B).
+   * @param children output, num_parameters x B; may be the same matrix as `parents`.
+   * @param critic the critic (read concurrently).
+   * @param buffer the replay buffer (read concurrently).
+   * @param pool the worker threads; one workspace per worker.
+   * @param target_descriptors d*_i per column (conditioning_size x B), empty for a plain
+   *        critic.
+   */
+  void apply_batch(const Rng& rng, const Eigen::Ref<const MatrixX<T>>& parents,
+                   Eigen::Ref<MatrixX<T>> children, const rl::TwinCritic<T>& critic,
+                   const rl::ReplayBuffer<T>& buffer, parallel::ThreadPool& pool,
+                   const Eigen::Ref<const MatrixX<T>>& target_descriptors = MatrixX<T>()) {
+    check_batch(parents, children, critic, buffer, target_descriptors);
+    while (workspaces_.size() < pool.num_threads()) {
+      workspaces_.push_back(std::make_unique<Workspace>(shape_, params_));
+    }
+    pool.parallel_for(static_cast<std::size_t>(parents.cols()),
+                      [&](std::size_t i, std::size_t worker) {
+                        run_column(*workspaces_[worker], rng, i, parents, children, critic,
+                                   buffer, target_descriptors);
+                      });
+  }
+
+  /**
+   * @brief As the thread-pool overload, with any parallel-for callable.
+   * @tparam ForEach callable as `for_each(n, f)`, calling `f(i)` once for every i in
+   *         [0, n), possibly concurrently, and returning when all are done (e.g. a
+   *         wrapper around `std::for_each(std::execution::par, ...)`, or a plain loop).
+   * @param rng root stream (not advanced).
+   * @param parents flat team vectors, one per column.
+   * @param children output, same shape; may be the same matrix as `parents`.
+   * @param critic the critic (read concurrently).
+   * @param buffer the replay buffer (read concurrently).
+   * @param for_each the parallel loop. Workspaces are taken from a locked free list, so at
+   *        most as many exist as offspring ran at once.
+   * @param target_descriptors d*_i per column, empty for a plain critic.
+   */
+  template <class ForEach>
+    requires(std::is_invocable_v<ForEach&, std::size_t, void (*)(std::size_t)> &&
+             // Eigen 3.4's indexed-view operator() would accept anything: exclude matrices.
+             !std::is_convertible_v<ForEach, Eigen::Ref<const MatrixX<T>>>)
+  void apply_batch(const Rng& rng, const Eigen::Ref<const MatrixX<T>>& parents,
+                   Eigen::Ref<MatrixX<T>> children, const rl::TwinCritic<T>& critic,
+                   const rl::ReplayBuffer<T>& buffer, ForEach&& for_each,
+                   const Eigen::Ref<const MatrixX<T>>& target_descriptors = MatrixX<T>()) {
+    check_batch(parents, children, critic, buffer, target_descriptors);
+    std::mutex mutex;
+    std::vector<Workspace*> free_list;
+    for (auto& w : workspaces_) free_list.push_back(w.get());
+    for_each(static_cast<std::size_t>(parents.cols()), [&](std::size_t i) {
+      Workspace* ws = nullptr;
+      {
+        std::lock_guard<std::mutex> lock(mutex);
+        if (free_list.empty()) {
+          workspaces_.push_back(std::make_unique<Workspace>(shape_, params_));
+          free_list.push_back(workspaces_.back().get());
+        }
+        ws = free_list.back();
+        free_list.pop_back();
+      }
+      try {
+        run_column(*ws, rng, i, parents, children, critic, buffer, target_descriptors);
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(mutex);
+        free_list.push_back(ws);
+        throw;
+      }
+      std::lock_guard<std::mutex> lock(mutex);
+      free_list.push_back(ws);
+    });
+  }
+
+  /**
+   * @brief As the thread-pool overload, one offspring after the other on the caller.
+   * @param rng root stream (not advanced).
+   * @param parents flat team vectors, one per column.
+   * @param children output, same shape; may be the same matrix as `parents`.
+   * @param critic the critic.
+   * @param buffer the replay buffer.
+   * @param target_descriptors d*_i per column, empty for a plain critic.
+   */
+  void apply_batch(const Rng& rng, const Eigen::Ref<const MatrixX<T>>& parents,
+                   Eigen::Ref<MatrixX<T>> children, const rl::TwinCritic<T>& critic,
+                   const rl::ReplayBuffer<T>& buffer,
+                   const Eigen::Ref<const MatrixX<T>>& target_descriptors = MatrixX<T>()) {
+    apply_batch(
+        rng, parents, children, critic, buffer,
+        [](std::size_t n, const auto& f) {
+          for (std::size_t i = 0; i < n; ++i) f(i);
+        },
+        target_descriptors);
+  }
+
+ private:
+  // Everything one offspring needs, reused from one offspring to the next; its actor views
+  // `params` permanently.
+  struct Workspace {
+    Workspace(const std::shared_ptr<const rl::detail::TeamShape>& shape,
+              const PolicyGradientParams& p)
+        : params(VectorX<T>::Zero(static_cast<Eigen::Index>(shape->num_parameters()))),
+          actor(shape, std::span<const T>(params.data(), shape->num_parameters())),
+          adam(shape->num_parameters(),
+               nn::AdamParams{p.learning_rate, p.adam_beta1, p.adam_beta2, p.adam_epsilon}) {}
+    VectorX<T> params;
+    rl::detail::TeamBatchActor<T> actor;
+    nn::Adam<T> adam;
+    std::unique_ptr<rl::CriticActionGradient<T>> qgrad;
+    const rl::TwinCritic<T>* bound = nullptr;
+    rl::Batch<T> batch;
+    rl::detail::ActorStepWorkspace<T> step;
+    MatrixX<T> conditioning;
+  };
+
+  void check(const rl::TwinCritic<T>& critic, const rl::ReplayBuffer<T>& buffer) const {
+    const auto& l = buffer.layout();
+    if (critic.action_size() != shape_->action_size() || l.action_size != shape_->action_size() ||
+        l.observation_size != shape_->observation_size() || l.state_size != critic.state_size()) {
+      throw DimensionError(
+          "PolicyGradient: team (observations " + std::to_string(shape_->observation_size()) +
+          ", actions " + std::to_string(shape_->action_size()) + "), critic (state " +
+          std::to_string(critic.state_size()) + ", actions " +
+          std::to_string(critic.action_size()) + ") and buffer (state " +
+          std::to_string(l.state_size) + ", observations " + std::to_string(l.observation_size) +
+          ", actions " + std::to_string(l.action_size) + ") do not match");
+    }
+    if (buffer.empty()) throw ConfigError("PolicyGradient: the replay buffer is empty");
+  }
+
+  void check_batch(const Eigen::Ref<const MatrixX<T>>& parents,
+                   const Eigen::Ref<MatrixX<T>>& children, const rl::TwinCritic<T>& critic,
+                   const rl::ReplayBuffer<T>& buffer,
+                   const Eigen::Ref<const MatrixX<T>>& descriptors) const {
+    check(critic, buffer);
+    const auto p = static_cast<Eigen::Index>(shape_->num_parameters());
+    if (parents.rows() != p || children.rows() != p || children.cols() != parents.cols()) {
+      throw DimensionError("PolicyGradient::apply_batch: parents " +
+                           std::to_string(parents.rows()) + "x" + std::to_string(parents.cols()) +
+                           " and children " + std::to_string(children.rows()) + "x" +
+                           std::to_string(children.cols()) + " must both be " +
+                           std::to_string(p) + " x B");
+    }
+    const auto c = static_cast<Eigen::Index>(critic.conditioning_size());
+    if (c > 0 && (descriptors.rows() != c || descriptors.cols() != parents.cols())) {
+      throw ConfigError("PolicyGradient::apply_batch: the critic is conditioned on " +
+                        std::to_string(c) + " values; target_descriptors must be " +
+                        std::to_string(c) + " x " + std::to_string(parents.cols()) + ", got " +
+                        std::to_string(descriptors.rows()) + "x" +
+                        std::to_string(descriptors.cols()));
+    }
+    if (c == 0 && descriptors.size() != 0) {
+      throw DimensionError("PolicyGradient::apply_batch: target descriptors given for a "
+                           "critic without descriptor input");
+    }
+  }
+
+  void run_column(Workspace& ws, const Rng& root, std::size_t i,
+                  const Eigen::Ref<const MatrixX<T>>& parents, Eigen::Ref<MatrixX<T>>& children,
+                  const rl::TwinCritic<T>& critic, const rl::ReplayBuffer<T>& buffer,
+                  const Eigen::Ref<const MatrixX<T>>& descriptors) {
+    const auto c = static_cast<Eigen::Index>(i);
+    const auto p = static_cast<std::size_t>(parents.rows());
+    Rng rng = root.split(i);
+    // Columns of a column-major matrix are contiguous.
+    std::span<const T> parent(parents.col(c).data(), p);
+    std::span<T> child(children.col(c).data(), p);
+    std::span<const T> d;
+    if (descriptors.size() != 0) {
+      d = std::span<const T>(descriptors.col(c).data(),
+                             static_cast<std::size_t>(descriptors.rows()));
+    }
+    run(ws, rng, parent, child, critic, buffer, d);
+  }
+
+  void run(Workspace& ws, Rng& rng, std::span<const T> parent, std::span<T> child,
+           const rl::TwinCritic<T>& critic, const rl::ReplayBuffer<T>& buffer,
+           std::span<const T> d) {
+    miqd::detail::check_size("PolicyGradient: parent", parent.size(), shape_->num_parameters());
+    miqd::detail::check_size("PolicyGradient: child", child.size(), shape_->num_parameters());
+    miqd::detail::check_size("PolicyGradient: target descriptor", d.size(),
+                             critic.conditioning_size());
+    if (!ws.qgrad || ws.bound != &critic) {
+      ws.qgrad = std::make_unique<rl::CriticActionGradient<T>>(critic);
+      ws.bound = &critic;
+    }
+    ws.adam.reset();  // fresh moments for every offspring
+    ws.params = ConstVectorMap<T>(parent.data(), static_cast<Eigen::Index>(parent.size()));
+    const auto n = static_cast<Eigen::Index>(params_.batch_size);
+    if (!d.empty()) {
+      ws.conditioning = ConstVectorMap<T>(d.data(), static_cast<Eigen::Index>(d.size()))
+                            .replicate(1, n);
+    } else {
+      ws.conditioning.resize(0, 0);
+    }
+    std::span<T> theta(ws.params.data(), parent.size());
+    for (std::size_t k = 0; k < params_.steps; ++k) {
+      buffer.sample(ws.batch, params_.batch_size, rng);
+      rl::detail::team_actor_step(ws.actor, *ws.qgrad, ws.batch, ws.conditioning, theta, ws.adam,
+                                  ws.step, shape_->action_size());
+    }
+    VectorMap<T>(child.data(), static_cast<Eigen::Index>(child.size())) = ws.params;
+  }
+
+  std::shared_ptr<const rl::detail::TeamShape> shape_;
+  PolicyGradientParams params_;
+  std::vector<std::unique_ptr<Workspace>> workspaces_;
+};
+
+}  // namespace miqd::variation
