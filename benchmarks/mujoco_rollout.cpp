@@ -40,6 +40,8 @@ using miqd::env::mujoco::MaMuJoCo;
 constexpr std::size_t kEpisode = 1000;
 // Steps per thread and run: whole episodes, so that both loops do the same physics work.
 constexpr benchmark::IterationCount kRunSteps = 2 * kEpisode;
+// Repetitions of every run; the summary uses their median, robust to a busy machine.
+constexpr int kRepeats = 3;
 
 // One task's prototype environment and team parameters, shared read-only by the threads.
 struct Task {
@@ -124,23 +126,39 @@ void bm_env(benchmark::State& state, const Task* task) {
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()));
 }
 
-// Console output as usual, plus the items/s of every run for the summary table.
+// Median of a non-empty list of measurements.
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 == 1 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+// Console output as usual, plus the rates of every repetition for the summary table.
+// Keys are the run names without the aggregate suffix, e.g.
+// "env/ant-4x2/iterations:2000/repeats:3/real_time/threads:2".
 class Collector : public benchmark::ConsoleReporter {
  public:
   void ReportRuns(const std::vector<Run>& runs) override {
     for (const auto& r : runs) {
-      auto it = r.counters.find("items_per_second");
-      if (it != r.counters.end()) rate[r.benchmark_name()] = it->second.value;
-      if (r.cpu_accumulated_time > 0.0) {
-        cpu_rate[r.benchmark_name()] = static_cast<double>(r.iterations) / r.cpu_accumulated_time;
-      }
+      if (r.run_type != Run::RT_Iteration) continue;  // aggregates are recomputed below
+      const std::string key = r.run_name.str();
+      const double iterations = static_cast<double>(r.iterations);
+      if (r.real_accumulated_time > 0.0) wall[key].push_back(iterations / r.real_accumulated_time);
+      if (r.cpu_accumulated_time > 0.0) cpu[key].push_back(iterations / r.cpu_accumulated_time);
     }
     ConsoleReporter::ReportRuns(runs);
   }
-  std::map<std::string, double> rate;  // items per wall-clock second
-  // Items per CPU second: iterations and CPU time are both summed over threads, so this is
-  // the per-thread rate, whatever the number of threads.
-  std::map<std::string, double> cpu_rate;
+  // Median over repetitions of `rates[key]`, 0 when absent.
+  static double get(const std::map<std::string, std::vector<double>>& rates,
+                    const std::string& key) {
+    auto it = rates.find(key);
+    return it == rates.end() || it->second.empty() ? 0.0 : median(it->second);
+  }
+  // Env steps per wall-clock second, all threads together.
+  std::map<std::string, std::vector<double>> wall;
+  // Env steps per CPU second: iterations and CPU time are both summed over threads, so
+  // this is the per-thread rate, whatever the number of threads.
+  std::map<std::string, std::vector<double>> cpu;
 };
 
 }  // namespace
@@ -179,11 +197,13 @@ int main(int argc, char** argv) {
       benchmark::RegisterBenchmark(("raw/" + t.name).c_str(), bm_raw, &t)
           ->Threads(threads)
           ->UseRealTime()
-          ->Iterations(kRunSteps);
+          ->Iterations(kRunSteps)
+          ->Repetitions(kRepeats);
       benchmark::RegisterBenchmark(("env/" + t.name).c_str(), bm_env, &t)
           ->Threads(threads)
           ->UseRealTime()
-          ->Iterations(kRunSteps);
+          ->Iterations(kRunSteps)
+          ->Repetitions(kRepeats);
     }
   }
   benchmark::Initialize(&argc, argv);
@@ -194,15 +214,16 @@ int main(int argc, char** argv) {
   std::printf("\n%-16s %11s %11s %8s %11s %11s %10s %10s\n", "task", "raw 1T cpu", "env 1T cpu",
               "env/raw", "env 1T wall", "env 2T wall", "2T/1T wall", "2T/1T cpu");
   for (const Task& t : tasks) {
-    auto get = [&](const std::map<std::string, double>& rates, const std::string& kind,
-                   int threads) {
-      auto it = rates.find(kind + "/" + t.name + "/iterations:" + std::to_string(kRunSteps) +
-                           "/real_time/threads:" + std::to_string(threads));
-      return it == rates.end() ? 0.0 : it->second;
+    auto key = [&](const std::string& kind, int threads) {
+      return kind + "/" + t.name + "/iterations:" + std::to_string(kRunSteps) +
+             "/repeats:" + std::to_string(kRepeats) +
+             "/real_time/threads:" + std::to_string(threads);
     };
-    const double r1 = get(collector.cpu_rate, "raw", 1), e1 = get(collector.cpu_rate, "env", 1);
-    const double w1 = get(collector.rate, "env", 1), w2 = get(collector.rate, "env", 2);
-    const double c2 = get(collector.cpu_rate, "env", 2);
+    const double r1 = Collector::get(collector.cpu, key("raw", 1));
+    const double e1 = Collector::get(collector.cpu, key("env", 1));
+    const double c2 = Collector::get(collector.cpu, key("env", 2));
+    const double w1 = Collector::get(collector.wall, key("env", 1));
+    const double w2 = Collector::get(collector.wall, key("env", 2));
     if (r1 == 0.0 && e1 == 0.0) continue;  // filtered out
     std::printf("%-16s %11.0f %11.0f %8.3f %11.0f %11.0f %10.3f %10.3f\n", t.name.c_str(), r1, e1,
                 r1 > 0 ? e1 / r1 : 0.0, w1, w2, w1 > 0 ? w2 / w1 : 0.0,
