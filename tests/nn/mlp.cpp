@@ -256,3 +256,24 @@ TEST_CASE("MlpView and ConstMlpView share an external buffer; copies are deep") 
   copy.forward(x, b);
   CHECK(b == c);
 }
+
+TEST_CASE("Mlp backward: alternating batch sizes reuse the workspace and agree with a fresh copy") {
+  miqd::Rng rng(miqd::test::seed() + 2);
+  Mlp<float> net({12, 24, 16, 3}, {Activation::relu, Activation::tanh, Activation::identity});
+  miqd::nn::init_uniform_fan_in(net, rng);
+  for (Eigen::Index batch : {10, 4, 23, 10, 1}) {
+    CAPTURE(batch);
+    const Eigen::MatrixXf x = random_matrix(rng, 12, batch).cast<float>();
+    const Eigen::MatrixXf dy = random_matrix(rng, 3, batch).cast<float>();
+    Eigen::VectorXf g(net.num_parameters()), g_fresh(net.num_parameters());
+    Eigen::MatrixXf dx(12, batch), dx_fresh(12, batch);
+    net.forward_batch(x);
+    net.backward(dy, g, dx);
+    Mlp<float> fresh = net;  // same weights, new workspace
+    fresh.forward_batch(x);
+    fresh.backward(dy, g_fresh, dx_fresh);
+    CHECK((g - g_fresh).cwiseAbs().maxCoeff() < 1e-5f);
+    CHECK((dx - dx_fresh).cwiseAbs().maxCoeff() < 1e-5f);
+    CHECK(net.batch_size() == static_cast<std::size_t>(batch));
+  }
+}
