@@ -194,8 +194,8 @@ TEST_CASE("Novelty: FIFO capacity drops the oldest entry") {
   CHECK(nov.size() == 3);
   CHECK(nov.head() == 2);
   CHECK(nov.entries()(0, 0) == 4.f);
-  CHECK(nov.entries()(0, 1) == 5.f);
-  CHECK(nov.entries()(0, 2) == 3.f);
+  CHECK(nov.entries()(1, 0) == 5.f);
+  CHECK(nov.entries()(2, 0) == 3.f);
   Eigen::MatrixXf q(1, 1), out(1, 1);
   q << 1;
   nov.novelty(q, out);
@@ -211,8 +211,8 @@ TEST_CASE("Novelty: the add rule rejects descriptors within the threshold, batch
   // the repeated (0,0) is out (it meets the first one, accepted in the same call).
   CHECK(nov.add(a) == 3);
   CHECK(nov.size() == 3);
-  CHECK(nov.entries()(0, 2) == 1.f);
-  CHECK(nov.entries()(1, 2) == 0.6f);
+  CHECK(nov.entries()(2, 0) == 1.f);
+  CHECK(nov.entries()(2, 1) == 0.6f);
   CHECK_THROWS_AS(Novelty<float>(0), miqd::ConfigError);
   CHECK_THROWS_AS(Novelty<float>(2, {.k = 0}), miqd::ConfigError);
   CHECK_THROWS_AS(Novelty<float>(2, {.capacity = 0}), miqd::ConfigError);

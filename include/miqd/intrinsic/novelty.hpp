@@ -64,11 +64,14 @@ struct NoveltyParams {
  * archive is full the oldest entry is overwritten (FIFO), so it follows the recent states
  * of a population that keeps moving.
  *
- * **Layout.** The archive is one column-major `dim x capacity` matrix (an entry is a
- * contiguous column), allocated at construction. The k-nearest search is brute force over
- * blocks of entries that fit in L1 cache: every query of a batch scans a block before the
- * next block is loaded, so the archive streams from memory once per block rather than once
- * per query.
+ * **Layout.** The archive is a structure of arrays: one column-major `capacity x dim`
+ * matrix, so each coordinate of all entries is contiguous, allocated at construction. The
+ * k-nearest search is brute force, blocked for the cache: for a block of entries that fits
+ * in L1, every query of a batch computes its squared distances to the whole block with
+ * vectorised coordinate-by-coordinate passes (contiguous loads, no gathers), then scans
+ * them against its current k-th best; the block is reused by all queries before the next
+ * one is loaded, so the archive streams from memory once per batch rather than once per
+ * query.
  *
  * @tparam T scalar type of descriptors and rewards.
  *
@@ -104,7 +107,7 @@ class Novelty {
     if (params_.capacity == 0) bad("capacity must be positive");
     if (!std::isfinite(params_.threshold)) bad("threshold must be finite");
     if (!std::isfinite(params_.scale)) bad("scale must be finite");
-    entries_.setZero(static_cast<Eigen::Index>(dim_), static_cast<Eigen::Index>(params_.capacity));
+    entries_.setZero(static_cast<Eigen::Index>(params_.capacity), static_cast<Eigen::Index>(dim_));
   }
 
   /// @brief The hyper-parameters.
@@ -115,7 +118,7 @@ class Novelty {
   [[nodiscard]] std::size_t size() const noexcept { return size_; }
   /// @brief Slot the next accepted descriptor is written to.
   [[nodiscard]] std::size_t head() const noexcept { return head_; }
-  /// @brief The storage, `dim x capacity`; slots at or past size() are unused.
+  /// @brief The storage, `capacity x dim`: row i is slot i; rows at or past size() are unused.
   [[nodiscard]] const matrix_type& entries() const noexcept { return entries_; }
   /// @brief Empties the archive (the storage is kept).
   void clear() noexcept { size_ = head_ = 0; }
@@ -133,7 +136,7 @@ class Novelty {
     for (Eigen::Index i = 0; i < descriptors.cols(); ++i) {
       const T* q = descriptors.col(i).data();
       if (size_ > 0 && threshold_sq >= 0 && !(nearest_sq(q) > threshold_sq)) continue;
-      entries_.col(static_cast<Eigen::Index>(head_)) = descriptors.col(i);
+      entries_.row(static_cast<Eigen::Index>(head_)) = descriptors.col(i).transpose();
       head_ = (head_ + 1) % params_.capacity;
       size_ = std::min(size_ + 1, params_.capacity);
       ++accepted;
@@ -160,15 +163,18 @@ class Novelty {
     const std::size_t k = std::min(params_.k, size_);
     // best[q * k + j]: query q's j-th smallest squared distance so far, ascending.
     std::vector<T> best(n * k, std::numeric_limits<T>::infinity());
-    const std::size_t block = std::max<std::size_t>(1, block_bytes / (dim_ * sizeof(T)));
+    const std::size_t block = std::max<std::size_t>(64, block_bytes / ((dim_ + 1) * sizeof(T)));
+    VectorX<T> dist(static_cast<Eigen::Index>(std::min(block, size_)));
     for (std::size_t b0 = 0; b0 < size_; b0 += block) {
-      const std::size_t b1 = std::min(size_, b0 + block);
+      const std::size_t len = std::min(size_ - b0, block);
       for (std::size_t q = 0; q < n; ++q) {
         const T* x = queries.col(static_cast<Eigen::Index>(q)).data();
         T* top = best.data() + q * k;
-        for (std::size_t e = b0; e < b1; ++e) {
-          const T d = sq_dist(x, entries_.data() + e * dim_);
-          if (d < top[k - 1]) insert_sorted(top, k, d);
+        auto d = dist.head(static_cast<Eigen::Index>(len));
+        distances(x, b0, d);
+        for (std::size_t e = 0; e < len; ++e) {
+          const T de = d(static_cast<Eigen::Index>(e));
+          if (de < top[k - 1]) insert_sorted(top, k, de);
         }
       }
     }
@@ -208,18 +214,25 @@ class Novelty {
    * @throws FormatError when the stream fails.
    */
   void save(std::ostream& os) const {
-    io::BinaryWriter w;
-    w.put<std::uint32_t>(sizeof(T));
-    w.put<std::uint64_t>(dim_);
-    w.put<std::uint64_t>(params_.k);
-    w.put<std::uint64_t>(params_.capacity);
-    w.put(params_.threshold);
-    w.put(params_.scale);
-    w.put<std::uint8_t>(static_cast<std::uint8_t>(params_.source));
-    w.put<std::uint64_t>(size_);
-    w.put<std::uint64_t>(head_);
-    w.put_array(std::span<const T>(entries_.data(), size_ * dim_));
-    detail::write_record(os, detail::kind_novelty, w.bytes(), "intrinsic::Novelty::save");
+    // Written with the push_back helpers (the layout io::BinaryReader reads back).
+    std::vector<std::uint8_t> w;
+    w.reserve(64 + size_ * dim_ * sizeof(T));
+    detail::put_u32(w, sizeof(T));
+    detail::put_u64(w, dim_);
+    detail::put_u64(w, params_.k);
+    detail::put_u64(w, params_.capacity);
+    detail::put_f64(w, params_.threshold);
+    detail::put_f64(w, params_.scale);
+    w.push_back(static_cast<std::uint8_t>(params_.source));
+    detail::put_u64(w, size_);
+    detail::put_u64(w, head_);
+    // Slot by slot (descriptor-major), whatever the in-memory layout.
+    for (std::size_t e = 0; e < size_; ++e) {
+      for (std::size_t c = 0; c < dim_; ++c) {
+        detail::put_scalar(w, entries_(static_cast<Eigen::Index>(e), static_cast<Eigen::Index>(c)));
+      }
+    }
+    detail::write_record(os, detail::kind_novelty, w, "intrinsic::Novelty::save");
   }
 
   /**
@@ -257,7 +270,9 @@ class Novelty {
         throw FormatError(who + ": invalid stored hyper-parameters: " + e.what());
       }
     }();
-    r.get_array(std::span<T>(restored.entries_.data(), size * dim));
+    matrix_type used(static_cast<Eigen::Index>(dim), static_cast<Eigen::Index>(size));
+    r.get_array(std::span<T>(used.data(), size * dim));
+    restored.entries_.topRows(static_cast<Eigen::Index>(size)) = used.transpose();
     r.expect_end();
     restored.size_ = size;
     restored.head_ = head;
@@ -275,13 +290,16 @@ class Novelty {
     }
   }
 
-  T sq_dist(const T* a, const T* b) const noexcept {
-    T s = T(0);
-    for (std::size_t i = 0; i < dim_; ++i) {
-      const T d = a[i] - b[i];
-      s += d * d;
+  // Squared distances from x to entries b0 .. b0 + d.size() - 1, one coordinate at a time:
+  // each pass reads one contiguous coordinate array, which vectorises.
+  template <class D>
+  void distances(const T* x, std::size_t b0, Eigen::DenseBase<D>& d) const {
+    const auto len = d.size();
+    const auto start = static_cast<Eigen::Index>(b0);
+    d.setZero();
+    for (std::size_t c = 0; c < dim_; ++c) {
+      d += (entries_.col(static_cast<Eigen::Index>(c)).segment(start, len).array() - x[c]).square().matrix();
     }
-    return s;
   }
 
   // Inserts d into the ascending list top[0..k), dropping the largest.
@@ -294,15 +312,19 @@ class Novelty {
     top[j] = d;
   }
 
-  double nearest_sq(const T* q) const noexcept {
-    T best = std::numeric_limits<T>::infinity();
-    for (std::size_t e = 0; e < size_; ++e) best = std::min(best, sq_dist(q, entries_.data() + e * dim_));
-    return static_cast<double>(best);
+  double nearest_sq(const T* q) {
+    if (static_cast<std::size_t>(scratch_.size()) < size_) {
+      scratch_.resize(static_cast<Eigen::Index>(params_.capacity));
+    }
+    auto d = scratch_.head(static_cast<Eigen::Index>(size_));
+    distances(q, 0, d);
+    return static_cast<double>(d.minCoeff());
   }
 
   std::size_t dim_;
   params_type params_;
   matrix_type entries_;
+  VectorX<T> scratch_;  // distances of add()'s nearest-neighbour test
   std::size_t size_ = 0;
   std::size_t head_ = 0;
 };

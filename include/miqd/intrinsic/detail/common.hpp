@@ -7,12 +7,14 @@
 #pragma once
 
 #include <algorithm>
+#include <bit>
 #include <cstddef>
 #include <cstdint>
 #include <istream>
 #include <ostream>
 #include <span>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include <miqd/core/error.hpp>
@@ -58,6 +60,16 @@ inline void put_u32(std::vector<std::uint8_t>& b, std::uint32_t v) {
 }
 inline void put_u64(std::vector<std::uint8_t>& b, std::uint64_t v) {
   for (int i = 0; i < 8; ++i) b.push_back(static_cast<std::uint8_t>((v >> (8 * i)) & 0xffU));
+}
+inline void put_f64(std::vector<std::uint8_t>& b, double v) { put_u64(b, std::bit_cast<std::uint64_t>(v)); }
+template <class T>
+void put_scalar(std::vector<std::uint8_t>& b, T v) {
+  static_assert(std::is_same_v<T, float> || std::is_same_v<T, double>);
+  if constexpr (std::is_same_v<T, float>) {
+    put_u32(b, std::bit_cast<std::uint32_t>(v));
+  } else {
+    put_u64(b, std::bit_cast<std::uint64_t>(v));
+  }
 }
 inline std::uint64_t get_le(const std::uint8_t* p, int bytes) {
   std::uint64_t v = 0;
