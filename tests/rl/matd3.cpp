@@ -6,8 +6,11 @@
 #include <miqd/rl/target_values.hpp>
 #include <miqd/rl/twin_critic.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <span>
+#include <sstream>
+#include <string>
 #include <vector>
 
 #include "support/seed.hpp"
@@ -336,4 +339,46 @@ TEST_CASE("Matd3: learns a cooperative bandit with state-dependent optima") {
   // A random team scores about -0.25 here and a uniformly random action about -0.9.
   CHECK(before < -0.1);
   CHECK(after > -0.04);
+}
+
+TEST_CASE("Matd3: save and load resume training exactly") {
+  miqd::Rng rng(31);
+  rl::ReplayBuffer<float> buffer({.state_size = 2, .observation_size = 4, .action_size = 2});
+  fill_bandit_buffer(buffer, 50, rng);
+  const auto layouts = miqd::nn::TeamLayout::actors({2, 2}, {1, 1}, {8});
+  rl::Matd3Params p;
+  p.critic.hidden_sizes = {16};
+  p.batch_size = 16;
+  rl::Matd3<float> a(2, layouts, p, rng);
+  a.train(buffer, 7, rng);  // odd: the next actor step comes after one critic step
+  std::stringstream ss;
+  a.save(ss);
+  const std::string bytes = ss.str();
+  miqd::Rng other(1234);
+  rl::Matd3<float> b(2, layouts, p, other);
+  std::istringstream in(bytes);
+  b.load(in);
+  CHECK(b.steps() == 7);
+  miqd::Rng ra(5), rb(5);
+  a.train(buffer, 5, ra);
+  b.train(buffer, 5, rb);
+  auto same = [](std::span<const float> x, std::span<const float> y) {
+    return std::equal(x.begin(), x.end(), y.begin(), y.end());
+  };
+  CHECK(same(a.actor().parameters(), b.actor().parameters()));
+  CHECK(same(a.actor().target_parameters(), b.actor().target_parameters()));
+  for (std::size_t j = 0; j < 2; ++j) {
+    CHECK(a.critic().head(j).parameters() == b.critic().head(j).parameters());
+    CHECK(a.critic().target_head(j).parameters() == b.critic().target_head(j).parameters());
+  }
+  for (std::size_t cut : {std::size_t{3}, bytes.size() / 3, bytes.size() - 2}) {
+    std::istringstream t(bytes.substr(0, cut));
+    rl::Matd3<float> c(2, layouts, p, other);
+    CHECK_THROWS_AS(c.load(t), miqd::FormatError);
+  }
+  rl::Matd3Params wider = p;
+  wider.critic.hidden_sizes = {17};
+  rl::Matd3<float> d(2, layouts, wider, other);
+  std::istringstream again(bytes);
+  CHECK_THROWS_AS(d.load(again), miqd::DimensionError);
 }

@@ -7,7 +7,10 @@
 #pragma once
 
 #include <cstddef>
+#include <array>
 #include <cstdint>
+#include <istream>
+#include <ostream>
 #include <memory>
 #include <span>
 #include <string>
@@ -22,6 +25,8 @@
 #include <miqd/nn/init.hpp>
 #include <miqd/nn/layout.hpp>
 #include <miqd/nn/mlp.hpp>
+#include <miqd/nn/serialize.hpp>
+#include <miqd/rl/detail/binary_io.hpp>
 #include <miqd/nn/team.hpp>
 #include <miqd/nn/adam.hpp>
 #include <miqd/rl/detail/team_actor.hpp>
@@ -154,6 +159,49 @@ class GreedyTeamActor {
   }
 
   /**
+   * @brief Writes the current and target teams and the Adam state (checksummed).
+   * @param os binary output stream.
+   * @throws FormatError when the stream fails.
+   */
+  void save(std::ostream& os) const {
+    detail::Writer w(os);
+    w.bytes(kMagic.data(), kMagic.size());
+    w.u64(num_parameters());
+    w.bytes(params_vec_.data(), sizeof(T) * num_parameters());
+    w.bytes(target_.data(), sizeof(T) * num_parameters());
+    w.finish("GreedyTeamActor::save");
+    nn::save(os, adam_);
+  }
+
+  /**
+   * @brief Restores a team written by save() into this one (same layout).
+   * @param is binary input stream.
+   * @throws FormatError on a foreign, truncated or corrupted stream.
+   * @throws DimensionError when the stored team has another size.
+   */
+  void load(std::istream& is) {
+    detail::Reader r(is, "GreedyTeamActor::load");
+    std::array<char, 8> magic{};
+    r.bytes(magic.data(), magic.size());
+    if (magic != kMagic) throw FormatError("GreedyTeamActor::load: not a greedy actor record");
+    const auto n = r.u64();
+    if (n != num_parameters()) {
+      throw DimensionError("GreedyTeamActor::load: stored team has " + std::to_string(n) +
+                           " parameters, this one " + std::to_string(num_parameters()));
+    }
+    VectorX<T> current(static_cast<Eigen::Index>(n)), target(static_cast<Eigen::Index>(n));
+    r.bytes(current.data(), sizeof(T) * n);
+    r.bytes(target.data(), sizeof(T) * n);
+    r.finish();
+    nn::Adam<T> adam = adam_;
+    nn::load(is, adam);
+    // Copy into the existing buffers: the actor views keep pointing at them.
+    params_vec_ = current;
+    target_ = target;
+    adam_ = std::move(adam);
+  }
+
+  /**
    * @brief Polyak averaging of the target actors: theta' <- tau theta + (1 - tau) theta'.
    * @param tau the rate; params().tau when negative (the default).
    */
@@ -185,6 +233,8 @@ class GreedyTeamActor {
   std::span<T> agent_span(VectorX<T>& v, std::size_t a) const {
     return mspan(v).subspan(shape_->param_offset[a], shape_->agents[a].num_parameters());
   }
+
+  static constexpr std::array<char, 8> kMagic{'M', 'I', 'Q', 'D', 'G', 'R', 'D', 'Y'};
 
   std::shared_ptr<const detail::TeamShape> shape_;
   GreedyActorParams params_;

@@ -8,7 +8,10 @@
 #pragma once
 
 #include <cstddef>
+#include <array>
 #include <cstdint>
+#include <istream>
+#include <ostream>
 #include <string>
 #include <utility>
 #include <vector>
@@ -19,6 +22,7 @@
 #include <miqd/core/error.hpp>
 #include <miqd/core/rng.hpp>
 #include <miqd/nn/team.hpp>
+#include <miqd/rl/detail/binary_io.hpp>
 #include <miqd/rl/greedy_actor.hpp>
 #include <miqd/rl/replay_buffer.hpp>
 #include <miqd/rl/target_values.hpp>
@@ -145,6 +149,39 @@ class Matd3 {
   }
 
   /**
+   * @brief Writes the critic, the greedy actor and the step counter (checksummed records),
+   * so that train() resumes exactly after load() given the same rng state.
+   * @param os binary output stream.
+   * @throws FormatError when the stream fails.
+   */
+  void save(std::ostream& os) const {
+    critic_.save(os);
+    actor_.save(os);
+    detail::Writer w(os);
+    w.bytes(kMagic.data(), kMagic.size());
+    w.u64(steps_);
+    w.finish("Matd3::save");
+  }
+
+  /**
+   * @brief Restores a state written by save() into this trainer (same sizes and params).
+   * @param is binary input stream.
+   * @throws FormatError on a foreign, truncated or corrupted stream.
+   * @throws DimensionError when the stored sizes differ.
+   */
+  void load(std::istream& is) {
+    critic_.load(is);
+    actor_.load(is);
+    detail::Reader r(is, "Matd3::load");
+    std::array<char, 8> magic{};
+    r.bytes(magic.data(), magic.size());
+    if (magic != kMagic) throw FormatError("Matd3::load: not a MATD3 record");
+    const auto steps = r.u64();
+    r.finish();
+    steps_ = steps;
+  }
+
+  /**
    * @brief One critic update with any target value provider: y = r + gamma (1 - done) V(s')
    * and one Adam step (no target update).
    * @tparam P a TargetValueProvider.
@@ -182,6 +219,8 @@ class Matd3 {
     for (const auto& l : layout.agents()) a += l.output_size();
     return a;
   }
+
+  static constexpr std::array<char, 8> kMagic{'M', 'I', 'Q', 'D', 'T', 'D', '3', 'S'};
 
   Matd3Params params_;
   TwinCritic<T> critic_;

@@ -11,6 +11,8 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <istream>
+#include <ostream>
 #include <span>
 #include <string>
 #include <utility>
@@ -25,6 +27,8 @@
 #include <miqd/nn/init.hpp>
 #include <miqd/nn/layout.hpp>
 #include <miqd/nn/mlp.hpp>
+#include <miqd/nn/serialize.hpp>
+#include <miqd/rl/detail/binary_io.hpp>
 #include <miqd/nn/adam.hpp>
 
 namespace miqd::rl {
@@ -252,6 +256,50 @@ class TwinCritic {
   /// Number of Adam steps taken so far (update() calls).
   [[nodiscard]] std::uint64_t updates() const noexcept { return adam_[0].steps(); }
 
+  /**
+   * @brief Writes the sizes, both heads, both targets and both Adam states (checksummed
+   * records), so that training resumes exactly after load().
+   * @param os binary output stream.
+   * @throws FormatError when the stream fails.
+   */
+  void save(std::ostream& os) const {
+    detail::Writer w(os);
+    w.bytes(kMagic.data(), kMagic.size());
+    w.u64(state_size_);
+    w.u64(action_size_);
+    w.u64(params_.conditioning_size);
+    w.finish("TwinCritic::save");
+    for (std::size_t j = 0; j < num_heads; ++j) nn::save(os, heads_[j]);
+    for (std::size_t j = 0; j < num_heads; ++j) nn::save(os, targets_[j]);
+    for (std::size_t j = 0; j < num_heads; ++j) nn::save(os, adam_[j]);
+  }
+
+  /**
+   * @brief Restores a critic written by save() into this one, which must have the same
+   * sizes and head layouts (build it with the same TwinCriticParams).
+   * @param is binary input stream.
+   * @throws FormatError on a foreign, truncated or corrupted stream.
+   * @throws DimensionError when the stored sizes or layouts differ from this critic's.
+   */
+  void load(std::istream& is) {
+    detail::Reader r(is, "TwinCritic::load");
+    std::array<char, 8> magic{};
+    r.bytes(magic.data(), magic.size());
+    if (magic != kMagic) throw FormatError("TwinCritic::load: not a twin critic record");
+    const auto s = r.u64(), a = r.u64(), c = r.u64();
+    r.finish();
+    if (s != state_size_ || a != action_size_ || c != params_.conditioning_size) {
+      throw DimensionError("TwinCritic::load: stored critic has state " + std::to_string(s) +
+                           ", actions " + std::to_string(a) + ", conditioning " +
+                           std::to_string(c) + "; this one " + std::to_string(state_size_) +
+                           ", " + std::to_string(action_size_) + ", " +
+                           std::to_string(params_.conditioning_size));
+    }
+    for (std::size_t j = 0; j < num_heads; ++j) nn::load(is, heads_[j]);
+    for (std::size_t j = 0; j < num_heads; ++j) nn::load(is, targets_[j]);
+    for (std::size_t j = 0; j < num_heads; ++j) nn::load(is, adam_[j]);
+  }
+
  private:
   nn::Mlp<T> make_head() const {
     if (state_size_ + action_size_ == 0 || action_size_ == 0) {
@@ -313,6 +361,8 @@ class TwinCritic {
   static std::span<const T> span_of(const VectorX<T>& v) {
     return {v.data(), static_cast<std::size_t>(v.size())};
   }
+
+  static constexpr std::array<char, 8> kMagic{'M', 'I', 'Q', 'D', 'T', 'W', 'C', 'R'};
 
   std::size_t state_size_;
   std::size_t action_size_;
