@@ -117,7 +117,9 @@ class Matd3 {
    * @param steps number of critic steps.
    * @param rng stream for batch sampling and smoothing noise.
    * @return losses and counts of this call.
-   * @throws ConfigError when the buffer is empty.
+   * The critic and the actor steps of one iteration use the same batch (as in the TD3
+   * paper; QDax draws a separate one for the actor).
+   * @throws ConfigError when the buffer is empty or the critic is conditioned.
    * @throws DimensionError when the buffer's layout does not match.
    */
   Matd3Stats train(const ReplayBuffer<T>& buffer, std::size_t steps, Rng& rng) {
@@ -128,6 +130,10 @@ class Matd3 {
                            ", observations " + std::to_string(l.observation_size) +
                            ", actions " + std::to_string(l.action_size) +
                            ") does not match the critic and actors");
+    }
+    if (critic_.conditioning_size() > 0) {
+      throw ConfigError("Matd3::train: the critic is conditioned on a descriptor; train it with "
+                        "critic_step() and the conditioning your method chooses");
     }
     Matd3Stats stats;
     const MatrixX<T> none;
