@@ -17,6 +17,7 @@
 #include <vector>
 
 #include <miqd/algorithm/map_elites.hpp>
+#include <miqd/algorithm/pga_map_elites.hpp>
 #include <miqd/archive/cvt.hpp>
 #include <miqd/archive/grid.hpp>
 #include <miqd/env/coop_point.hpp>
@@ -34,7 +35,7 @@ namespace fs = std::filesystem;
 using run::Config;
 using run::UsageError;
 
-const std::vector<std::string> kAlgorithms = {"map-elites"};
+const std::vector<std::string> kAlgorithms = {"map-elites", "pga-me"};
 constexpr const char* kCheapTask = "coop-point";
 
 std::vector<std::string> task_list() {
@@ -243,19 +244,26 @@ int run_task(const Config& cfg, Env env, const std::vector<std::string>& axis_na
   params.fitness_offset = fitness_offset(cfg);
   params.rollout.episode_length = cfg.episode_length;
 
+  // One instantiation per (algorithm, archive) pair; each algorithm is an alias over QdLoop.
+  auto go = [&]<class Archive>(Archive archive, const std::vector<int>& bins) -> int {
+    if (cfg.algo == "pga-me") {
+      miqd::algorithm::PgaMapElitesMA<Env, Archive> algo(params, std::move(env), std::move(archive),
+                                                         miqd::algorithm::pga_me_emitters());
+      return drive(algo, cfg, bins, axis_names);
+    }
+    miqd::algorithm::MapElitesMA<Env, Archive> algo(params, std::move(env), std::move(archive));
+    return drive(algo, cfg, bins, axis_names);
+  };
   if (shape.cvt) {
     // Pictures of a CVT archive: its elites binned on 32 bins per dimension (2-D), 8 (4-D).
     std::vector<int> bins(dims, dims <= 2 ? 32 : 8);
-    miqd::archive::Cvt archive({.num_cells = shape.cells[0], .dims = dims,
-                                .num_samples = std::max<std::size_t>(50000, 20 * shape.cells[0]),
-                                .seed = cfg.seed}, 1);
-    miqd::algorithm::MapElitesMA<Env, miqd::archive::Cvt> algo(params, std::move(env), std::move(archive));
-    return drive(algo, cfg, bins, axis_names);
+    return go(miqd::archive::Cvt({.num_cells = shape.cells[0], .dims = dims,
+                                  .num_samples = std::max<std::size_t>(50000, 20 * shape.cells[0]),
+                                  .seed = cfg.seed}, 1),
+              bins);
   }
   std::vector<int> bins(shape.cells.begin(), shape.cells.end());
-  miqd::archive::Grid archive({.cells_per_dim = shape.cells}, 1);
-  miqd::algorithm::MapElitesMA<Env, miqd::archive::Grid> algo(params, std::move(env), std::move(archive));
-  return drive(algo, cfg, bins, axis_names);
+  return go(miqd::archive::Grid({.cells_per_dim = shape.cells}, 1), bins);
 }
 
 }  // namespace

@@ -39,7 +39,9 @@ namespace miqd::algorithm {
  * observe() sees the whole batch (other emitters' offspring included, as PGA-MAP-Elites
  * feeds every transition to its replay buffer) and must skip invalid results. An emitter
  * whose state must survive a checkpoint also provides `ce.save(std::ostream&)` and
- * `e.load(std::istream&)`; the loop detects them.
+ * `e.load(std::istream&)`; one that owns learned state built from the team layout (a
+ * replay buffer, a critic) provides `e.setup(ctx, rng)`, which the loop calls once from its
+ * constructor. The loop detects these hooks.
  */
 template <class E, class Ctx, class Batch, class Results>
 concept Emitter = requires(E& e, const E& ce, Ctx& ctx, Rng& rng, Batch& out, const Batch& in,

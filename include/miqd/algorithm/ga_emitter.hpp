@@ -5,6 +5,7 @@
  */
 #pragma once
 
+#include <cmath>
 #include <cstddef>
 #include <span>
 
@@ -58,9 +59,11 @@ class GaEmitter {
   /// The parameters.
   [[nodiscard]] const GaEmitterParams& params() const noexcept { return p_; }
 
-  /// Offspring per iteration for a batch of `batch`: round(share * batch).
+  /// Offspring per iteration for a batch of `batch`: floor(share * batch).
   [[nodiscard]] std::size_t count(std::size_t batch) const noexcept {
-    return static_cast<std::size_t>(p_.share * static_cast<double>(batch) + 0.5);
+    // Rounded down (the policy-gradient share rounds up), so that complementary shares
+    // always add up to the batch; the epsilon absorbs binary fractions such as 0.3 * 10.
+    return static_cast<std::size_t>(std::floor(p_.share * static_cast<double>(batch) + 1e-9));
   }
 
   /// Genetic variation learns nothing from transitions.

@@ -10,6 +10,7 @@
 #include <limits>
 #include <ostream>
 #include <span>
+#include <sstream>
 #include <string>
 #include <tuple>
 #include <utility>
@@ -140,6 +141,21 @@ class QdLoop {
                         std::to_string(params_.batch_size));
     }
     if (params_.init_teams == 0) throw ConfigError("QdLoop: init_teams must be at least 1");
+    // Emitters that own learned state (replay buffers, critics) build it here, from the
+    // layout and a stream of their own, so that it exists before initialise() or load().
+    context_type ctx = context();
+    std::size_t k = 0;
+    Rng setup_rng(params_.seed, std::numeric_limits<std::uint64_t>::max());
+    std::apply(
+        [&](auto&... e) {
+          (
+              [&] {
+                Rng r = setup_rng.split(k++);
+                if constexpr (requires { e.setup(ctx, r); }) e.setup(ctx, r);
+              }(),
+              ...);
+        },
+        emitters_);
   }
 
   /// The actor layout of one team: one MLP per agent, obs_i -> hidden -> act_i (tanh).
@@ -244,9 +260,23 @@ class QdLoop {
    * @brief Restores a state written by save() with the same parts and parameters.
    * @param is a binary stream.
    * @throws miqd::FormatError when the stream is truncated or not a loop state; the loop is
-   *         then unchanged.
+   *         then restored to its state before the call.
    */
   void load(std::istream& is) {
+    // Emitter state (critics, buffers) is not copyable, so the loop keeps a serialised
+    // backup of itself and restores it if the stream turns out to be bad half-way.
+    std::stringstream backup;
+    save(backup);
+    try {
+      load_unchecked(is);
+    } catch (...) {
+      load_unchecked(backup);
+      throw;
+    }
+  }
+
+ private:
+  void load_unchecked(std::istream& is) {
     std::uint64_t header[3] = {};
     if (!is.read(reinterpret_cast<char*>(header), sizeof header) || header[0] != kStateMagic) {
       throw FormatError("QdLoop::load: not a miqd loop state (bad or missing header)");
@@ -256,7 +286,6 @@ class QdLoop {
         a.descriptor_size() != archive_.descriptor_size() || a.capacity() != archive_.capacity()) {
       throw FormatError("QdLoop::load: the saved archive has a different shape than this run's");
     }
-    emitters_type emitters = emitters_;
     std::apply(
         [&](auto&... e) {
           (
@@ -265,14 +294,12 @@ class QdLoop {
               }(),
               ...);
         },
-        emitters);
+        emitters_);
     archive_ = std::move(a);
-    emitters_ = std::move(emitters);
     iteration_ = header[1];
     evaluations_ = header[2];
   }
 
- private:
   static constexpr std::uint64_t kStateMagic = 0x3130504f4f4c514dULL;  // "MQLOOP01"
 
   context_type context() {
