@@ -166,10 +166,11 @@ TEST_CASE("Mine estimates the Gaussian mutual information (d = 1, quick)") {
   const double truth = gaussian_mi(1, 0.8);  // 0.511 nats
   const double est = train_and_estimate(1, 0.8, 1500, rng, params);
   CAPTURE(est);
-  // A DV estimate from a finite network undershoots; 20% covers that and the held-out
-  // sampling noise (about 0.01 nats at n = 20000).
-  CHECK(est > 0.8 * truth);
-  CHECK(est < 1.2 * truth);
+  // A DV estimate from a finite network undershoots a little, and the held-out sample
+  // (n = 20000) adds noise of about 0.01 nats; seeds seen land within 3%, so 10% leaves
+  // room without letting a wrong estimator (e.g. a sign error in the marginal term) pass.
+  CHECK(est > 0.9 * truth);
+  CHECK(est < 1.1 * truth);
 
   const double independent = train_and_estimate(1, 0.0, 500, rng, params);
   CAPTURE(independent);
@@ -183,8 +184,8 @@ TEST_CASE("Mine estimates the Gaussian mutual information (d = 2)") {
   const double truth = gaussian_mi(2, 0.8);  // 1.022 nats
   const double est = train_and_estimate(2, 0.8, 4000, rng, params);
   CAPTURE(est);
-  CHECK(est > 0.8 * truth);
-  CHECK(est < 1.2 * truth);
+  CHECK(est > 0.9 * truth);
+  CHECK(est < 1.1 * truth);
   const double independent = train_and_estimate(2, 0.0, 1000, rng, params);
   CAPTURE(independent);
   CHECK(std::abs(independent) < 0.05);
