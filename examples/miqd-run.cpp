@@ -13,7 +13,6 @@
 #include <iostream>
 #include <sstream>
 #include <string>
-#include <unistd.h>
 #include <vector>
 
 #include <miqd/algorithm/map_elites.hpp>
@@ -22,6 +21,7 @@
 #include <miqd/archive/grid.hpp>
 #include <miqd/env/coop_point.hpp>
 #include <miqd/io/checkpoint.hpp>
+#include <miqd/io/progress.hpp>
 #ifdef MIQD_HAS_MUJOCO
 #include <miqd/env/mujoco/mamujoco.hpp>
 #endif
@@ -105,32 +105,6 @@ std::string identity(const Config& c) {
   return o.str();
 }
 
-/// One terminal line, rewritten in place on a TTY, printed every 10% otherwise.
-class Progress {
- public:
-  explicit Progress(std::size_t total) : total_(total), tty_(isatty(fileno(stderr))) {}
-  void update(std::size_t done, double seconds, const miqd::archive::Metrics& m) {
-    const double frac = total_ ? static_cast<double>(done) / static_cast<double>(total_) : 1.0;
-    const int decile = static_cast<int>(frac * 10);
-    if (!tty_ && decile == last_decile_ && done != total_) return;
-    last_decile_ = decile;
-    const double eta = done ? seconds / static_cast<double>(done) * static_cast<double>(total_ - done) : 0;
-    const int width = 24, filled = static_cast<int>(frac * width);
-    std::string bar(static_cast<std::size_t>(filled), '#');
-    bar.resize(width, '.');
-    std::fprintf(stderr, "%s[%s] %3.0f%% %zu/%zu  %5.0fs, ETA %5.0fs  qd=%.5g cov=%.3f max=%.5g%s",
-                 tty_ ? "\r" : "", bar.c_str(), 100 * frac, done, total_, seconds, eta,
-                 m.qd_score, m.coverage, m.max_fitness, tty_ ? "" : "\n");
-    std::fflush(stderr);
-  }
-  void finish() { if (tty_) std::fprintf(stderr, "\n"); }
-
- private:
-  std::size_t total_;
-  bool tty_;
-  int last_decile_ = -1;
-};
-
 /// Fitness offset so that every elite adds positively to the QD-score: minus the lowest
 /// return we expect. MaMuJoCo: per-step offsets as QDax uses for these robots (HalfCheetah
 /// 9.231, Ant 3.24, Walker2d 1.413, Humanoid 0) times the episode length; the cheap task:
@@ -211,17 +185,26 @@ int drive(Algo& algo, const Config& cfg, const std::vector<int>& picture_bins,
                  cfg.algo.c_str(), cfg.task.c_str(), cfg.init_teams, cfg.iterations, cfg.batch);
     rows.push_back(run::to_row(algo.initialise(), elapsed()));
   }
-  Progress progress(cfg.iterations);
-  progress.update(algo.iteration(), elapsed(), algo.metrics());
+  // The bar covers this session's iterations (so that its ETA is right after a resume).
+  const std::size_t first = algo.iteration();
+  miqd::io::ProgressOptions bar_options;
+  bar_options.label = cfg.algo + " " + cfg.task;
+  miqd::io::ProgressBar progress(cfg.iterations > first ? cfg.iterations - first : 0, stderr, bar_options);
+  auto fields = [&] {
+    const auto m = algo.metrics();
+    return "it " + std::to_string(algo.iteration()) + "  " +
+           miqd::io::progress_fields({{"qd", m.qd_score}, {"cov", m.coverage}, {"max", m.max_fitness}});
+  };
+  progress.update(0, fields());
   while (algo.iteration() < cfg.iterations) {
     rows.push_back(run::to_row(algo.step(), elapsed()));
-    progress.update(algo.iteration(), elapsed(), algo.metrics());
+    progress.update(algo.iteration() - first, fields());
     if (cfg.checkpoint_every && algo.iteration() % cfg.checkpoint_every == 0) {
       save_checkpoint();
       run::write_metrics_csv(out / "metrics.csv", rows);
     }
   }
-  progress.finish();
+  progress.finish(fields());
   save_checkpoint();
   write_pictures();
   const auto m = algo.metrics();
