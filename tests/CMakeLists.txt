@@ -42,3 +42,19 @@ add_test(NAME consumer_install
     -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_work
     -DMIQD_WITH_MUJOCO=${MIQD_WITH_MUJOCO}
     -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer.cmake)
+
+# The program a user runs: exact resume, refused corrupt checkpoints, refused bad flags.
+if(MIQD_BUILD_EXAMPLES)
+  # PGA-ME trains its critic for 300 steps per iteration: fewer iterations keep it short.
+  set(miqd_run_iterations_map-elites 30 17)
+  set(miqd_run_iterations_pga-me 7 5)
+  foreach(algo map-elites pga-me)
+    list(GET miqd_run_iterations_${algo} 0 total)
+    list(GET miqd_run_iterations_${algo} 1 split)
+    add_test(NAME miqd_run_${algo}
+      COMMAND ${CMAKE_COMMAND} -DMIQD_RUN=$<TARGET_FILE:miqd-run> -DALGO=${algo}
+        -DTOTAL=${total} -DSPLIT=${split}
+        -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/miqd_run_${algo}
+        -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_miqd_run.cmake)
+  endforeach()
+endif()
