@@ -16,6 +16,7 @@
 #include <vector>
 
 #include <miqd/algorithm/map_elites.hpp>
+#include <miqd/algorithm/miqd.hpp>
 #include <miqd/algorithm/pga_map_elites.hpp>
 #include <miqd/archive/cvt.hpp>
 #include <miqd/archive/grid.hpp>
@@ -35,7 +36,7 @@ namespace fs = std::filesystem;
 using run::Config;
 using run::UsageError;
 
-const std::vector<std::string> kAlgorithms = {"map-elites", "pga-me"};
+const std::vector<std::string> kAlgorithms = {"map-elites", "pga-me", "miqd"};
 constexpr const char* kCheapTask = "coop-point";
 
 std::vector<std::string> task_list() {
@@ -232,6 +233,11 @@ int run_task(const Config& cfg, Env env, const std::vector<std::string>& axis_na
     if (cfg.algo == "pga-me") {
       miqd::algorithm::PgaMapElitesMA<Env, Archive> algo(params, std::move(env), std::move(archive),
                                                          miqd::algorithm::pga_me_emitters());
+      return drive(algo, cfg, bins, axis_names);
+    }
+    if (cfg.algo == "miqd") {
+      miqd::algorithm::Miqd<Env, Archive> algo(params, std::move(env), std::move(archive),
+                                               miqd::algorithm::miqd_emitters());
       return drive(algo, cfg, bins, axis_names);
     }
     miqd::algorithm::MapElitesMA<Env, Archive> algo(params, std::move(env), std::move(archive));

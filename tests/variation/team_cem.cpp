@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <limits>
+#include <sstream>
 #include <vector>
 
 #include "support/seed.hpp"
@@ -106,4 +107,40 @@ TEST_CASE("TeamCem: bad input") {
   CHECK_THROWS_AS(TeamCem(std::vector<float>{}), miqd::ConfigError);
   CHECK_THROWS_AS(TeamCem(std::vector<float>{0.0f}, TeamCemParams{.elite_fraction = 0.0}),
                   miqd::ConfigError);
+}
+
+TEST_CASE("team cem: save/load round trip continues identically; damaged records are refused") {
+  std::vector<float> mean(6, 0.25f);
+  miqd::variation::TeamCem a(mean);
+  miqd::Rng rng(9);
+  std::vector<float> teams = a.ask(rng, 4);
+  a.tell(teams, std::vector<double>{1.0, 3.0, 2.0, 0.5});
+  std::stringstream s;
+  a.save(s);
+  const std::string bytes = s.str();
+
+  miqd::variation::TeamCem b(std::vector<float>(6, 0.0f));
+  std::stringstream in(bytes);
+  b.load(in);
+  CHECK(b.generation() == a.generation());
+  CHECK(b.noise() == a.noise());
+  for (std::size_t j = 0; j < 6; ++j) {
+    CHECK(b.mean()[j] == a.mean()[j]);
+    CHECK(b.variance()[j] == a.variance()[j]);
+  }
+  miqd::Rng r1(3), r2(3);
+  CHECK(a.ask(r1, 2) == b.ask(r2, 2));
+
+  miqd::variation::TeamCem c(std::vector<float>(6, 0.0f));
+  std::string flipped = bytes;
+  flipped[40] ^= 0x10;
+  std::stringstream bad(flipped);
+  CHECK_THROWS_AS(c.load(bad), miqd::FormatError);
+  CHECK(c.generation() == 0);
+  CHECK(c.mean()[0] == 0.0);
+  std::stringstream truncated(bytes.substr(0, bytes.size() - 9));
+  CHECK_THROWS_AS(c.load(truncated), miqd::FormatError);
+  miqd::variation::TeamCem d(std::vector<float>(5, 0.0f));
+  std::stringstream wrong(bytes);
+  CHECK_THROWS_AS(d.load(wrong), miqd::DimensionError);
 }

@@ -7,6 +7,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <istream>
+#include <ostream>
 #include <cstddef>
 #include <numeric>
 #include <span>
@@ -203,7 +206,82 @@ class TeamCem {
     ++generation_;
   }
 
+  /**
+   * @brief Writes the distribution (mean, variance, noise floor, generation) for a
+   * checkpoint: a magic, the dimension, the values and an FNV-1a 64 checksum.
+   * @param os binary output stream.
+   */
+  void save(std::ostream& os) const {
+    std::vector<char> bytes;
+    auto put = [&](const void* p, std::size_t n) {
+      const char* c = static_cast<const char*>(p);
+      bytes.insert(bytes.end(), c, c + n);
+    };
+    const std::uint64_t header[3] = {kMagic, mean_.size(), generation_};
+    put(header, sizeof header);
+    put(&noise_, sizeof noise_);
+    put(mean_.data(), mean_.size() * sizeof(double));
+    put(variance_.data(), variance_.size() * sizeof(double));
+    const std::uint64_t sum = checksum(bytes.data(), bytes.size());
+    put(&sum, sizeof sum);
+    os.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    if (!os) throw FormatError("team cem save: the stream failed");
+  }
+
+  /**
+   * @brief Restores a distribution written by save() for a team of the same size.
+   * @param is binary input stream.
+   * @throws miqd::FormatError on a truncated, corrupted or foreign record (nothing changes);
+   *         miqd::DimensionError when the saved team size differs.
+   */
+  void load(std::istream& is) {
+    std::uint64_t header[3] = {};
+    if (!is.read(reinterpret_cast<char*>(header), sizeof header) || header[0] != kMagic) {
+      throw FormatError("team cem load: not a team CEM record (bad or missing header)");
+    }
+    if (header[1] != mean_.size()) {
+      throw DimensionError("team cem load: saved team size " + std::to_string(header[1]) +
+                           ", this distribution has " + std::to_string(mean_.size()));
+    }
+    double noise = 0.0;
+    std::vector<double> mean(mean_.size()), variance(mean_.size());
+    std::uint64_t sum = 0;
+    const auto bytes = static_cast<std::streamsize>(mean.size() * sizeof(double));
+    if (!is.read(reinterpret_cast<char*>(&noise), sizeof noise) ||
+        !is.read(reinterpret_cast<char*>(mean.data()), bytes) ||
+        !is.read(reinterpret_cast<char*>(variance.data()), bytes) ||
+        !is.read(reinterpret_cast<char*>(&sum), sizeof sum)) {
+      throw FormatError("team cem load: truncated record");
+    }
+    std::vector<char> check;
+    auto put = [&](const void* p, std::size_t n) {
+      const char* c = static_cast<const char*>(p);
+      check.insert(check.end(), c, c + n);
+    };
+    put(header, sizeof header);
+    put(&noise, sizeof noise);
+    put(mean.data(), mean.size() * sizeof(double));
+    put(variance.data(), variance.size() * sizeof(double));
+    if (checksum(check.data(), check.size()) != sum) {
+      throw FormatError("team cem load: checksum mismatch (corrupted record)");
+    }
+    mean_ = std::move(mean);
+    variance_ = std::move(variance);
+    noise_ = noise;
+    generation_ = header[2];
+  }
+
  private:
+  static constexpr std::uint64_t kMagic = 0x31304d4543515149ULL;  // "IQQCEM01"
+  static std::uint64_t checksum(const char* p, std::size_t n) noexcept {
+    std::uint64_t h = 0xcbf29ce484222325ULL;  // FNV-1a 64
+    for (std::size_t i = 0; i < n; ++i) {
+      h ^= static_cast<unsigned char>(p[i]);
+      h *= 0x100000001b3ULL;
+    }
+    return h;
+  }
+
   TeamCemParams p_;
   std::vector<double> mean_;
   std::vector<double> variance_;

@@ -1,0 +1,151 @@
+/**
+ * @file
+ * @brief algorithm::CemEmitter: MIQD's team-based cross-entropy method (paper section 4.4).
+ */
+#pragma once
+
+#include <cmath>
+#include <cstddef>
+#include <istream>
+#include <limits>
+#include <memory>
+#include <ostream>
+#include <span>
+#include <vector>
+
+#include <miqd/core/eigen.hpp>
+#include <miqd/core/error.hpp>
+#include <miqd/core/rng.hpp>
+#include <miqd/variation/team_cem.hpp>
+
+namespace miqd::algorithm {
+
+/// @brief Hyper-parameters of algorithm::CemEmitter.
+struct CemEmitterParams {
+  double share = 0.25;                    ///< fraction of each batch sampled from the distribution (rounded down)
+  variation::TeamCemParams cem{};         ///< variances, top-half selection, noise schedule (eq. 14)
+};
+
+/**
+ * @brief Team CEM (MIQD paper eq. 14): a diagonal Gaussian over the flat team vector,
+ * refitted each iteration to the best half of *all* the teams the iteration evaluated.
+ *
+ * The paper feeds the CEM with "the teams of agents generated during the iterative
+ * process" so that high-performing offspring of every operator (genetic, policy-gradient
+ * and the CEM's own samples) steer the distribution; this emitter therefore observes the
+ * whole batch. The distribution starts at the best elite of the archive when the emitter
+ * first emits (the archive is filled by the initial teams by then).
+ *
+ * @code{.cpp}
+ * miqd::algorithm::CemEmitter cem({.share = 0.25});
+ * @endcode
+ *
+ * Models algorithm::Emitter; the distribution is checkpointed with save()/load().
+ */
+class CemEmitter {
+ public:
+  /// @param params share of the batch and CEM hyper-parameters.
+  explicit CemEmitter(CemEmitterParams params = {}) : p_(params) {
+    if (!(p_.share >= 0.0 && p_.share <= 1.0)) {
+      throw ConfigError("CemEmitter: share must be in [0, 1], got " + std::to_string(p_.share));
+    }
+  }
+
+  /// The parameters.
+  [[nodiscard]] const CemEmitterParams& params() const noexcept { return p_; }
+
+  /// Offspring per iteration for a batch of `batch`: floor(share * batch).
+  [[nodiscard]] std::size_t count(std::size_t batch) const noexcept {
+    return static_cast<std::size_t>(std::floor(p_.share * static_cast<double>(batch) + 1e-9));
+  }
+
+  /// The CEM reads fitness only.
+  [[nodiscard]] bool needs_transitions() const noexcept { return false; }
+
+  /// Nothing to prepare.
+  template <class Ctx>
+  void prepare(Ctx&, Rng&) {}
+
+  /**
+   * @brief Samples `count` teams from the distribution into columns [first, first + count).
+   * @param ctx the loop context (archive, for the initial mean).
+   * @param rng sampling stream.
+   * @param out the batch. @param first first column. @param count number of samples.
+   */
+  template <class Ctx>
+  void emit(Ctx& ctx, Rng& rng, MatrixX<float>& out, std::size_t first, std::size_t count) {
+    if (count == 0) return;
+    if (!cem_) start_from_best(ctx.archive);
+    const std::size_t size = cem_->dim();
+    cem_->ask(rng, std::span<float>(out.col(static_cast<Eigen::Index>(first)).data(), count * size));
+  }
+
+  /**
+   * @brief Refits the distribution to the best half of the batch's valid teams.
+   * @param ctx the loop context (unused).
+   * @param batch the evaluated teams, one per column.
+   * @param results their results (invalid ones are skipped).
+   */
+  template <class Ctx, class Batch, class Results>
+  void observe(Ctx& ctx, const Batch& batch, const Results& results) {
+    (void)ctx;
+    if (!cem_) return;  // the initial teams: the distribution starts at the first emit
+    std::vector<float> teams;
+    std::vector<double> fitness;
+    const auto size = static_cast<std::size_t>(batch.rows());
+    for (std::size_t j = 0; j < results.size(); ++j) {
+      if (!results[j].valid) continue;
+      const float* col = batch.col(static_cast<Eigen::Index>(j)).data();
+      teams.insert(teams.end(), col, col + size);
+      fitness.push_back(results[j].fitness);
+    }
+    if (!fitness.empty()) cem_->tell(teams, fitness);
+  }
+
+  /// The distribution, or nullptr before the first emit.
+  [[nodiscard]] const variation::TeamCem* distribution() const noexcept { return cem_.get(); }
+
+  /// Writes whether the distribution exists, and then the distribution.
+  void save(std::ostream& os) const {
+    const char started = cem_ ? 1 : 0;
+    os.write(&started, 1);
+    if (cem_) {
+      const std::uint64_t size = cem_->dim();
+      os.write(reinterpret_cast<const char*>(&size), sizeof size);
+      cem_->save(os);
+    }
+  }
+
+  /// Restores what save() wrote. @throws miqd::FormatError on a truncated stream.
+  void load(std::istream& is) {
+    char started = 0;
+    if (!is.read(&started, 1)) throw FormatError("CemEmitter::load: truncated stream");
+    if (!started) {
+      cem_.reset();
+      return;
+    }
+    std::uint64_t size = 0;
+    if (!is.read(reinterpret_cast<char*>(&size), sizeof size) || size == 0 || size > (1ULL << 32)) {
+      throw FormatError("CemEmitter::load: truncated or corrupted distribution header");
+    }
+    auto cem = std::make_unique<variation::TeamCem>(std::vector<float>(size, 0.0f), p_.cem);
+    cem->load(is);
+    cem_ = std::move(cem);
+  }
+
+ private:
+  template <class Archive>
+  void start_from_best(const Archive& archive) {
+    if (archive.empty()) throw Error("CemEmitter: the archive is empty; evaluate initial teams first");
+    std::size_t best = archive.occupied_cells()[0];
+    for (auto c : archive.occupied_cells()) {
+      if (archive.fitness(c) > archive.fitness(best)) best = c;
+    }
+    cem_ = std::make_unique<variation::TeamCem>(archive.solution(best), p_.cem);
+  }
+
+  CemEmitterParams p_;
+  std::unique_ptr<variation::TeamCem> cem_;
+};
+
+}  // namespace miqd::algorithm

@@ -1,0 +1,289 @@
+/**
+ * @file
+ * @brief algorithm::MiqdEmitter: MIQD's descriptor-conditioned policy-gradient offspring,
+ * with the mutual-information intrinsic reward and population-based target values.
+ */
+#pragma once
+
+#include <cmath>
+#include <cstddef>
+#include <istream>
+#include <memory>
+#include <ostream>
+#include <span>
+#include <vector>
+
+#include <miqd/core/eigen.hpp>
+#include <miqd/core/error.hpp>
+#include <miqd/core/rng.hpp>
+#include <miqd/descriptor/fragment.hpp>
+#include <miqd/intrinsic/mine.hpp>
+#include <miqd/rl/replay_buffer.hpp>
+#include <miqd/rl/target_values.hpp>
+#include <miqd/rl/twin_critic.hpp>
+#include <miqd/variation/policy_gradient.hpp>
+
+namespace miqd::algorithm {
+
+/// @brief How the PG offspring's target descriptor fd* is drawn (the paper: "randomly").
+enum class TargetDescriptor {
+  archive_elite,  ///< the descriptor of an elite drawn uniformly from the archive
+  uniform_box,    ///< uniform in the descriptor box [0, 1]^F
+};
+
+/// @brief Hyper-parameters of algorithm::MiqdEmitter; each choice the paper leaves open
+/// is a field with a documented default.
+struct MiqdEmitterParams {
+  double share = 0.5;                 ///< fraction of each batch filled with PG offspring (rounded up)
+  std::size_t critic_steps = 300;     ///< critic (and MINE) steps per iteration, as PGA-ME's budget
+  std::size_t batch_size = 256;       ///< transitions per critic / MINE step
+  std::size_t buffer_capacity = rl::ReplayBuffer<>::default_capacity;  ///< replay buffer size (1e6)
+  /// K of the fragment window 2K + 1 (paper eqs. 6-7; fragments of ~50 steps: K = 25).
+  /// Ablation "no fragments": set use_fragments = false to condition on episode descriptors.
+  std::size_t half_window = 25;
+  bool use_fragments = true;          ///< false: fd_t := the episode descriptor (ablation)
+  double mi_weight = 0.1;             ///< lambda of y = r + lambda I(s,u;fd*) + ... (0: no MI reward, ablation)
+  std::size_t neighbours = 3;         ///< N_K: archive elites whose actions bootstrap the target (1: nearest only, ablation)
+  TargetDescriptor target = TargetDescriptor::archive_elite;  ///< how fd* of an offspring is drawn
+  rl::TwinCriticParams critic{};      ///< twin conditioned critic Q(s, u, fd) (256-256, lr 3e-4, gamma 0.99, tau 0.005)
+  rl::TargetSmoothingParams smoothing{};  ///< MATD3 target policy smoothing on neighbours' actions (0.2 / 0.5)
+  intrinsic::MineParams mine{};       ///< statistics network T(s, u, fd) (256-256, lr 1e-4, alpha 0.01)
+  variation::PolicyGradientParams policy_gradient{};  ///< 100 Adam steps, lr 1e-3, batch 256 (eq. 9 with fd*)
+};
+
+/**
+ * @brief MIQD's gradient emitter (MIQD paper, section 4): parents from the archive climb a
+ * critic conditioned on a target fragment descriptor, Q(s, u, fd*).
+ *
+ * **Data.** Every valid episode of the batch enters the replay buffer with, for each step,
+ * its fragment descriptor fd_t (eqs. 6-7: features averaged over a centred window of
+ * 2K + 1 steps, twice, truncated at the episode edges).
+ *
+ * **Critic and MINE (prepare).** Each of `critic_steps` steps draws a batch and one target
+ * descriptor fd* (the fd_t of a uniformly chosen transition of the batch, so that targets
+ * follow the behaviours that occur). Then:
+ * 1. MINE's statistics network T takes one step on the joint pairs ((s, u), fd_t) of the
+ *    batch against shuffled marginals (Belghazi et al., 2018, with the moving-average
+ *    correction); its per-step reward I(s, u; fd*) = T(s, u, fd*) - log m is the paper's
+ *    step-level decomposition of the fragment mutual information;
+ * 2. the target y = r + lambda I(s, u; fd*) + gamma (1 - done) max_{i in N_K(fd*)} min_j
+ *    Q'_j(s', pi_i(o'), fd*), where N_K(fd*) are the `neighbours` archive elites nearest
+ *    fd* (population-based target values, eq. 13) and the actions get MATD3 smoothing;
+ * 3. both critic heads take one Adam step on (Q_j(s, u, fd*) - y)^2; targets are Polyak
+ *    averaged.
+ *
+ * **Offspring (emit).** Each parent drawn uniformly from the archive gets its own fd*
+ * (`target`), and every agent's actor climbs dQ_1(s, u, fd*)/du_a (eq. 9) on buffer
+ * batches, concurrently on the loop's thread pool.
+ *
+ * Ablations of the paper: `use_fragments = false`, `mi_weight = 0`, `neighbours = 1`.
+ *
+ * Models algorithm::Emitter; buffer, critic and MINE are checkpointed by save()/load().
+ */
+class MiqdEmitter {
+ public:
+  /// @param params share, budgets and every open choice of the method.
+  explicit MiqdEmitter(MiqdEmitterParams params = {}) : p_(std::move(params)) {
+    if (!(p_.share >= 0.0 && p_.share <= 1.0)) {
+      throw ConfigError("MiqdEmitter: share must be in [0, 1], got " + std::to_string(p_.share));
+    }
+    if (p_.neighbours == 0) throw ConfigError("MiqdEmitter: neighbours (N_K) must be at least 1");
+    if (!(p_.mi_weight >= 0.0) || !std::isfinite(p_.mi_weight)) {
+      throw ConfigError("MiqdEmitter: mi_weight (lambda) must be finite and >= 0");
+    }
+  }
+
+  /// The parameters.
+  [[nodiscard]] const MiqdEmitterParams& params() const noexcept { return p_; }
+
+  /// Offspring per iteration for a batch of `batch`: ceil(share * batch).
+  [[nodiscard]] std::size_t count(std::size_t batch) const noexcept {
+    return static_cast<std::size_t>(std::ceil(p_.share * static_cast<double>(batch) - 1e-9));
+  }
+
+  /// The buffer needs every offspring's transitions.
+  [[nodiscard]] bool needs_transitions() const noexcept { return true; }
+
+  /**
+   * @brief Builds buffer, conditioned critic, MINE and PG operator for the loop's teams.
+   * @param ctx the loop context. @param rng initial weights of critic and MINE.
+   */
+  template <class Ctx>
+  void setup(Ctx& ctx, Rng& rng) {
+    const auto& env = ctx.environment;
+    rl::ReplayBufferLayout layout;
+    layout.state_size = env.state_size();
+    for (std::size_t i = 0; i < env.num_agents(); ++i) {
+      layout.observation_size += env.observation_size(i);
+      layout.action_size += env.action_size(i);
+    }
+    layout.feature_size = env.feature_size();
+    layout.fragment_descriptor_size = env.feature_size();
+    buffer_ = std::make_unique<rl::ReplayBuffer<float>>(layout, p_.buffer_capacity);
+    rl::TwinCriticParams critic = p_.critic;
+    critic.conditioning_size = env.feature_size();
+    critic_ = std::make_unique<rl::TwinCritic<float>>(layout.state_size, layout.action_size, critic, rng);
+    mine_ = std::make_unique<intrinsic::Mine<float>>(layout.state_size + layout.action_size,
+                                                     env.feature_size(), rng, p_.mine);
+    targets_ = std::make_unique<rl::TeamSetMaxValues<float>>(ctx.layout, p_.smoothing);
+    pg_ = std::make_unique<variation::PolicyGradient<float>>(ctx.layout, p_.policy_gradient);
+  }
+
+  /**
+   * @brief `critic_steps` steps of MINE and of the conditioned critic (see the class).
+   * @param ctx the loop context (archive: the neighbours N_K(fd*)).
+   * @param rng batches, fd* choices, marginal shuffles and smoothing noise.
+   */
+  template <class Ctx>
+  void prepare(Ctx& ctx, Rng& rng) {
+    require_setup();
+    if (!trainable() || ctx.archive.empty()) return;
+    double critic_loss = 0, mi = 0;
+    for (std::size_t k = 0; k < p_.critic_steps; ++k) {
+      buffer_->sample(batch_, p_.batch_size, rng);
+      const auto n = static_cast<Eigen::Index>(batch_.size());
+      mi += mine_->train(batch_, rng);
+      // One target descriptor for the step, drawn from the fragments that occurred.
+      const auto pick = static_cast<Eigen::Index>(rng.uniform_int(static_cast<std::uint64_t>(n)));
+      fd_star_ = batch_.fragment_descriptors.col(pick).replicate(1, n);
+      set_neighbours(ctx.archive, batch_.fragment_descriptors.col(pick));
+      rewards_ = batch_.rewards;
+      if (p_.mi_weight > 0) {
+        intrinsic_.resize(1, n);
+        mine_->rewards(batch_, fd_star_.leftCols(1), intrinsic_);
+        rewards_ += static_cast<float>(p_.mi_weight) * intrinsic_;
+      }
+      next_.resize(1, n);
+      targets_->next_values(*critic_, batch_, fd_star_, rng, next_);
+      y_.resize(1, n);
+      critic_->compute_targets(rewards_, batch_.dones, next_, y_);
+      critic_loss += critic_->update(batch_.states, batch_.actions, fd_star_, y_);
+      critic_->soft_update_targets();
+    }
+    last_critic_loss_ = critic_loss / static_cast<double>(p_.critic_steps);
+    last_mi_ = mi / static_cast<double>(p_.critic_steps);
+  }
+
+  /**
+   * @brief PG offspring towards their own fd* into columns [first, first + count).
+   * @param ctx the loop context (archive, thread pool).
+   * @param rng parents, fd* and PG batches.
+   * @param out the batch. @param first first column. @param count number of offspring.
+   */
+  template <class Ctx>
+  void emit(Ctx& ctx, Rng& rng, MatrixX<float>& out, std::size_t first, std::size_t count) {
+    require_setup();
+    if (count == 0) return;
+    const auto size = static_cast<Eigen::Index>(ctx.archive.solution_size());
+    const auto F = static_cast<Eigen::Index>(ctx.archive.descriptor_size());
+    MatrixX<float> parents(size, static_cast<Eigen::Index>(count));
+    MatrixX<float> targets(F, static_cast<Eigen::Index>(count));
+    const auto cells = ctx.archive.sample(rng, count);
+    for (std::size_t c = 0; c < count; ++c) {
+      const auto col = static_cast<Eigen::Index>(c);
+      parents.col(col) = ConstVectorMap<float>(ctx.archive.solution(cells[c]).data(), size);
+      if (p_.target == TargetDescriptor::archive_elite) {
+        const auto other = ctx.archive.sample(rng, 1)[0];
+        targets.col(col) = ConstVectorMap<float>(ctx.archive.descriptor(other).data(), F);
+      } else {
+        for (Eigen::Index f = 0; f < F; ++f) targets(f, col) = static_cast<float>(rng.uniform());
+      }
+    }
+    auto children = out.middleCols(static_cast<Eigen::Index>(first), static_cast<Eigen::Index>(count));
+    if (!trainable()) {
+      children = parents;
+      return;
+    }
+    const Rng pg_rng = rng.split(0);
+    pg_->apply_batch(pg_rng, parents, children, *critic_, *buffer_, ctx.pool, targets);
+  }
+
+  /**
+   * @brief Adds every valid episode, with its per-step fragment descriptors, to the buffer.
+   * @param ctx the loop context (unused). @param batch the teams (unused).
+   * @param results their results, with transitions.
+   */
+  template <class Ctx, class Batch, class Results>
+  void observe(Ctx& ctx, const Batch& batch, const Results& results) {
+    (void)ctx;
+    (void)batch;
+    require_setup();
+    const VectorX<float> no_episode_descriptor;
+    for (const auto& r : results) {
+      if (!r.valid || r.transitions.steps == 0) continue;
+      const auto& tr = r.transitions;
+      const auto F = tr.feature_size;
+      MatrixX<float> fd(static_cast<Eigen::Index>(F), static_cast<Eigen::Index>(tr.steps));
+      if (p_.use_fragments) {
+        fragments_.resize(F * tr.steps);
+        descriptor::fragment_descriptors(tr.features, F, p_.half_window, fragments_, workspace_);
+        fd = ConstMatrixMap<float>(fragments_.data(), static_cast<Eigen::Index>(F),
+                                   static_cast<Eigen::Index>(tr.steps));
+      } else {
+        fd = ConstVectorMap<float>(r.descriptor.data(), static_cast<Eigen::Index>(F))
+                 .replicate(1, static_cast<Eigen::Index>(tr.steps));
+      }
+      buffer_->add_episode(tr, fd, no_episode_descriptor);
+    }
+  }
+
+  /// The replay buffer (after setup()).
+  [[nodiscard]] const rl::ReplayBuffer<float>& buffer() const { require_setup(); return *buffer_; }
+  /// The conditioned critic (after setup()).
+  [[nodiscard]] const rl::TwinCritic<float>& critic() const { require_setup(); return *critic_; }
+  /// Mean TD loss of the last prepare().
+  [[nodiscard]] double last_critic_loss() const noexcept { return last_critic_loss_; }
+  /// Mean MINE estimate of I((s, u); fd) over the last prepare(), in nats.
+  [[nodiscard]] double last_mutual_information() const noexcept { return last_mi_; }
+
+  /// Writes buffer, critic and MINE.
+  void save(std::ostream& os) const {
+    require_setup();
+    buffer_->save(os);
+    critic_->save(os);
+    mine_->save(os);
+  }
+
+  /// Restores what save() wrote. @throws miqd::FormatError on a truncated or foreign stream.
+  void load(std::istream& is) {
+    require_setup();
+    auto buffer = rl::ReplayBuffer<float>::load(is);
+    if (!(buffer.layout() == buffer_->layout())) {
+      throw FormatError("MiqdEmitter::load: the saved replay buffer has another layout");
+    }
+    critic_->load(is);
+    mine_->load(is);
+    *buffer_ = std::move(buffer);
+  }
+
+ private:
+  template <class Archive>
+  void set_neighbours(const Archive& archive, const Eigen::Ref<const VectorX<float>>& fd) {
+    const std::span<const float> d(fd.data(), static_cast<std::size_t>(fd.size()));
+    const auto cells = archive.nearest(d, p_.neighbours);
+    std::vector<std::span<const float>> teams;
+    teams.reserve(cells.size());
+    for (auto c : cells) teams.push_back(archive.solution(c));
+    targets_->set_teams(std::move(teams));
+  }
+  bool trainable() const {
+    return buffer_->size() >= p_.batch_size && buffer_->size() >= p_.policy_gradient.batch_size;
+  }
+  void require_setup() const {
+    if (!buffer_) throw Error("MiqdEmitter: used before setup() (it is called by QdLoop's constructor)");
+  }
+
+  MiqdEmitterParams p_;
+  std::unique_ptr<rl::ReplayBuffer<float>> buffer_;
+  std::unique_ptr<rl::TwinCritic<float>> critic_;
+  std::unique_ptr<intrinsic::Mine<float>> mine_;
+  std::unique_ptr<rl::TeamSetMaxValues<float>> targets_;
+  std::unique_ptr<variation::PolicyGradient<float>> pg_;
+  rl::Batch<float> batch_;
+  MatrixX<float> fd_star_, rewards_, intrinsic_, next_, y_;
+  std::vector<float> fragments_;
+  std::vector<double> workspace_;
+  double last_critic_loss_ = 0, last_mi_ = 0;
+};
+
+}  // namespace miqd::algorithm
