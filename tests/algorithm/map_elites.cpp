@@ -9,6 +9,8 @@
 
 #include "support/seed.hpp"
 
+#include "support/archives.hpp"
+
 namespace {
 
 using Algo = miqd::algorithm::MapElitesMA<miqd::env::CoopPoint>;
@@ -31,17 +33,6 @@ Algo make(std::uint64_t seed, std::size_t threads = 1) {
               miqd::archive::Grid({.cells_per_dim = {10, 10}}, 1));
 }
 
-bool same_archive(const miqd::archive::Grid& a, const miqd::archive::Grid& b) {
-  if (a.size() != b.size()) return false;
-  for (std::size_t c = 0; c < a.capacity(); ++c) {
-    if (a.occupied(c) != b.occupied(c)) return false;
-    if (!a.occupied(c)) continue;
-    if (a.fitness(c) != b.fitness(c)) return false;
-    const auto sa = a.solution(c), sb = b.solution(c);
-    if (!std::equal(sa.begin(), sa.end(), sb.begin())) return false;
-  }
-  return true;
-}
 
 }  // namespace
 
@@ -78,11 +69,11 @@ TEST_CASE("MapElitesMA: the same seed gives the same archive for 1 and 2 threads
     a.step();
     b.step();
   }
-  CHECK(same_archive(a.archive(), b.archive()));
+  CHECK(miqd::test::same_archive(a.archive(), b.archive()));
   Algo c = make(6, 1);
   c.initialise();
   for (int i = 0; i < 10; ++i) c.step();
-  CHECK_FALSE(same_archive(a.archive(), c.archive()));
+  CHECK_FALSE(miqd::test::same_archive(a.archive(), c.archive()));
 }
 
 TEST_CASE("MapElitesMA: a run resumed from a saved state ends identical to an uninterrupted one") {
@@ -101,7 +92,7 @@ TEST_CASE("MapElitesMA: a run resumed from a saved state ends identical to an un
   CHECK(resumed.iteration() == 8);
   CHECK(resumed.evaluations() == first.evaluations());
   for (int i = 8; i < 20; ++i) resumed.step();
-  CHECK(same_archive(full.archive(), resumed.archive()));
+  CHECK(miqd::test::same_archive(full.archive(), resumed.archive()));
 }
 
 TEST_CASE("MapElitesMA: a truncated state is refused and the loop is unchanged") {

@@ -7,6 +7,8 @@
 
 #include <sstream>
 
+#include "support/archives.hpp"
+
 namespace {
 
 using miqd::env::CoopPoint;
@@ -47,15 +49,6 @@ Algo make(std::uint64_t seed, std::size_t threads = 1, miqd::env::CoopPointParam
               miqd::algorithm::miqd_emitters(small_miqd()));
 }
 
-bool same_archive(const miqd::archive::Grid& a, const miqd::archive::Grid& b) {
-  if (a.size() != b.size()) return false;
-  for (auto c : a.occupied_cells()) {
-    if (!b.occupied(c) || a.fitness(c) != b.fitness(c)) return false;
-    const auto sa = a.solution(c), sb = b.solution(c);
-    if (!std::equal(sa.begin(), sa.end(), sb.begin())) return false;
-  }
-  return true;
-}
 
 }  // namespace
 
@@ -99,7 +92,7 @@ TEST_CASE("Miqd: thread count does not change the archive; resume is exact") {
     a.step();
     b.step();
   }
-  CHECK(same_archive(a.archive(), b.archive()));
+  CHECK(miqd::test::same_archive(a.archive(), b.archive()));
   std::stringstream state;
   a.save(state);
   Algo c = make(4, 1);
@@ -108,7 +101,7 @@ TEST_CASE("Miqd: thread count does not change the archive; resume is exact") {
     a.step();
     c.step();
   }
-  CHECK(same_archive(a.archive(), c.archive()));
+  CHECK(miqd::test::same_archive(a.archive(), c.archive()));
 }
 
 TEST_CASE("Miqd: a truncated state is refused and the loop keeps its own") {

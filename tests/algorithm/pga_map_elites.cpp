@@ -7,6 +7,8 @@
 
 #include <sstream>
 
+#include "support/archives.hpp"
+
 namespace {
 
 using miqd::env::CoopPoint;
@@ -47,15 +49,6 @@ Pga make_pga(std::uint64_t seed, std::size_t threads = 1) {
              miqd::algorithm::pga_me_emitters(small_pg()));
 }
 
-bool same_archive(const miqd::archive::Grid& a, const miqd::archive::Grid& b) {
-  if (a.size() != b.size()) return false;
-  for (auto c : a.occupied_cells()) {
-    if (!b.occupied(c) || a.fitness(c) != b.fitness(c)) return false;
-    const auto sa = a.solution(c), sb = b.solution(c);
-    if (!std::equal(sa.begin(), sa.end(), sb.begin())) return false;
-  }
-  return true;
-}
 
 }  // namespace
 
@@ -86,7 +79,7 @@ TEST_CASE("PgaMapElitesMA: thread count does not change the archive; resume is e
     a.step();
     b.step();
   }
-  CHECK(same_archive(a.archive(), b.archive()));
+  CHECK(miqd::test::same_archive(a.archive(), b.archive()));
 
   std::stringstream state;
   a.save(state);
@@ -96,7 +89,7 @@ TEST_CASE("PgaMapElitesMA: thread count does not change the archive; resume is e
     a.step();
     c.step();
   }
-  CHECK(same_archive(a.archive(), c.archive()));
+  CHECK(miqd::test::same_archive(a.archive(), c.archive()));
 }
 
 TEST_SUITE("slow") {

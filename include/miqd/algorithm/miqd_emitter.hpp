@@ -13,6 +13,7 @@
 #include <span>
 #include <vector>
 
+#include <miqd/algorithm/detail/buffer_layout.hpp>
 #include <miqd/core/eigen.hpp>
 #include <miqd/core/error.hpp>
 #include <miqd/core/rng.hpp>
@@ -111,14 +112,7 @@ class MiqdEmitter {
   template <class Ctx>
   void setup(Ctx& ctx, Rng& rng) {
     const auto& env = ctx.environment;
-    rl::ReplayBufferLayout layout;
-    layout.state_size = env.state_size();
-    for (std::size_t i = 0; i < env.num_agents(); ++i) {
-      layout.observation_size += env.observation_size(i);
-      layout.action_size += env.action_size(i);
-    }
-    layout.feature_size = env.feature_size();
-    layout.fragment_descriptor_size = env.feature_size();
+    const rl::ReplayBufferLayout layout = detail::buffer_layout(env, env.feature_size());
     buffer_ = std::make_unique<rl::ReplayBuffer<float>>(layout, p_.buffer_capacity);
     rl::TwinCriticParams critic = p_.critic;
     critic.conditioning_size = env.feature_size();

@@ -12,6 +12,7 @@
 #include <ostream>
 #include <span>
 
+#include <miqd/algorithm/detail/buffer_layout.hpp>
 #include <miqd/core/eigen.hpp>
 #include <miqd/core/error.hpp>
 #include <miqd/core/rng.hpp>
@@ -84,13 +85,7 @@ class PgEmitter {
   template <class Ctx>
   void setup(Ctx& ctx, Rng& rng) {
     const auto& env = ctx.environment;
-    rl::ReplayBufferLayout layout;
-    layout.state_size = env.state_size();
-    for (std::size_t i = 0; i < env.num_agents(); ++i) {
-      layout.observation_size += env.observation_size(i);
-      layout.action_size += env.action_size(i);
-    }
-    layout.feature_size = env.feature_size();
+    const rl::ReplayBufferLayout layout = detail::buffer_layout(env, 0);
     buffer_ = std::make_unique<rl::ReplayBuffer<float>>(layout, p_.buffer_capacity);
     matd3_ = std::make_unique<rl::Matd3<float>>(env.state_size(), ctx.layout, p_.matd3, rng);
     pg_ = std::make_unique<variation::PolicyGradient<float>>(ctx.layout, p_.policy_gradient);

@@ -185,7 +185,7 @@ class QdLoop {
                                    params_.init_gain);
     }
     iteration_ = 0;
-    return evaluate_and_insert(batch, /*emit=*/false);
+    return evaluate_and_insert(batch);
   }
 
   /**
@@ -214,7 +214,7 @@ class QdLoop {
               ...);
         },
         emitters_);
-    return evaluate_and_insert(batch, /*emit=*/true);
+    return evaluate_and_insert(batch);
   }
 
   /// The archive of elites.
@@ -313,8 +313,7 @@ class QdLoop {
     return need;
   }
 
-  IterationStats evaluate_and_insert(const batch_type& batch, bool emit) {
-    (void)emit;
+  IterationStats evaluate_and_insert(const batch_type& batch) {
     const auto n = static_cast<std::size_t>(batch.cols());
     env::RolloutOptions options = params_.rollout;
     options.record_transitions = needs_transitions();
