@@ -18,6 +18,7 @@
 #include <miqd/algorithm/map_elites.hpp>
 #include <miqd/algorithm/miqd.hpp>
 #include <miqd/algorithm/pga_map_elites.hpp>
+#include <miqd/algorithm/qd_pg.hpp>
 #include <miqd/archive/cvt.hpp>
 #include <miqd/archive/grid.hpp>
 #include <miqd/env/coop_point.hpp>
@@ -36,7 +37,7 @@ namespace fs = std::filesystem;
 using run::Config;
 using run::UsageError;
 
-const std::vector<std::string> kAlgorithms = {"map-elites", "pga-me", "miqd"};
+const std::vector<std::string> kAlgorithms = {"map-elites", "pga-me", "qd-pg", "miqd"};
 constexpr const char* kCheapTask = "coop-point";
 
 std::vector<std::string> task_list() {
@@ -233,6 +234,11 @@ int run_task(const Config& cfg, Env env, const std::vector<std::string>& axis_na
     if (cfg.algo == "pga-me") {
       miqd::algorithm::PgaMapElitesMA<Env, Archive> algo(params, std::move(env), std::move(archive),
                                                          miqd::algorithm::pga_me_emitters());
+      return drive(algo, cfg, bins, axis_names);
+    }
+    if (cfg.algo == "qd-pg") {
+      miqd::algorithm::QdPgMA<Env, Archive> algo(params, std::move(env), std::move(archive),
+                                                 miqd::algorithm::qd_pg_emitters());
       return drive(algo, cfg, bins, axis_names);
     }
     if (cfg.algo == "miqd") {

@@ -48,8 +48,9 @@ if(MIQD_BUILD_EXAMPLES)
   # PGA-ME trains its critic for 300 steps per iteration: fewer iterations keep it short.
   set(miqd_run_iterations_map-elites 30 17)
   set(miqd_run_iterations_pga-me 7 5)
+  set(miqd_run_iterations_qd-pg 7 5)
   set(miqd_run_iterations_miqd 7 5)
-  foreach(algo map-elites pga-me miqd)
+  foreach(algo map-elites pga-me qd-pg miqd)
     list(GET miqd_run_iterations_${algo} 0 total)
     list(GET miqd_run_iterations_${algo} 1 split)
     add_test(NAME miqd_run_${algo}

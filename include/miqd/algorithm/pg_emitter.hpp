@@ -16,11 +16,18 @@
 #include <miqd/core/eigen.hpp>
 #include <miqd/core/error.hpp>
 #include <miqd/core/rng.hpp>
+#include <miqd/intrinsic/novelty.hpp>
 #include <miqd/rl/matd3.hpp>
 #include <miqd/rl/replay_buffer.hpp>
 #include <miqd/variation/policy_gradient.hpp>
 
 namespace miqd::algorithm {
+
+/// @brief Which reward the emitter's critic learns from.
+enum class PgReward {
+  extrinsic,  ///< the environment's reward (PGA-ME; QD-PG's quality critic)
+  novelty,    ///< QD-PG's diversity reward: novelty of phi(s') against an archive of features
+};
 
 /// @brief Hyper-parameters of algorithm::PgEmitter; defaults follow PGA-ME as QDax ships it.
 struct PgEmitterParams {
@@ -30,6 +37,8 @@ struct PgEmitterParams {
   std::size_t buffer_capacity = rl::ReplayBuffer<>::default_capacity;  ///< replay buffer size in transitions (1e6)
   rl::Matd3Params matd3{};           ///< critic, greedy actor, smoothing, batch 256, delay 2
   variation::PolicyGradientParams policy_gradient{};  ///< PG steps (100), lr 1e-3, batch 256
+  PgReward reward = PgReward::extrinsic;  ///< the critic's reward (novelty: QD-PG's diversity critic)
+  intrinsic::NoveltyParams novelty{};     ///< k = 5 nearest, FIFO of 10000 features, threshold 0.1 (QDax QD-PG)
 };
 
 /**
@@ -45,6 +54,12 @@ struct PgEmitterParams {
  *   slot holds a copy of the greedy team actor when `inject_greedy_actor`;
  * - observe: the transitions of every valid offspring of the batch (genetic ones included,
  *   as PGA-ME does) enter the replay buffer.
+ *
+ * With `reward = PgReward::novelty` the critic learns from QD-PG's diversity reward instead
+ * (Pierrot et al., 2022, "Diversity policy gradient for sample efficient quality-diversity
+ * optimization", GECCO): the novelty of each transition's reached-state features phi(s')
+ * against an archive of the features seen so far (mean squared distance to the k nearest),
+ * so its offspring climb towards unvisited behaviours.
  *
  * Until the buffer holds one training batch, emit() copies the parents unchanged (this
  * happens only if the initial teams produced fewer than `matd3.batch_size` valid steps).
@@ -89,6 +104,7 @@ class PgEmitter {
     buffer_ = std::make_unique<rl::ReplayBuffer<float>>(layout, p_.buffer_capacity);
     matd3_ = std::make_unique<rl::Matd3<float>>(env.state_size(), ctx.layout, p_.matd3, rng);
     pg_ = std::make_unique<variation::PolicyGradient<float>>(ctx.layout, p_.policy_gradient);
+    novelty_ = std::make_unique<intrinsic::Novelty<float>>(layout.feature_size, p_.novelty);
   }
 
   /**
@@ -101,7 +117,15 @@ class PgEmitter {
     (void)ctx;
     require_setup();
     if (!trainable()) return;
-    last_stats_ = matd3_->train(*buffer_, p_.critic_steps, rng);
+    if (p_.reward == PgReward::novelty) {
+      // QD-PG: the novelty of the reached state's features replaces the reward.
+      last_stats_ = matd3_->train(*buffer_, p_.critic_steps, rng,
+                                  [&](const rl::Batch<float>& b, MatrixX<float>& r) {
+                                    novelty_->rewards(b, MatrixX<float>(), r);
+                                  });
+    } else {
+      last_stats_ = matd3_->train(*buffer_, p_.critic_steps, rng);
+    }
   }
 
   /**
@@ -155,6 +179,11 @@ class PgEmitter {
     for (const auto& r : results) {
       if (!r.valid || r.transitions.steps == 0) continue;
       buffer_->add_episode(r.transitions, no_fragments, no_descriptor);
+      if (p_.reward == PgReward::novelty) {
+        const auto& tr = r.transitions;
+        novelty_->add(ConstMatrixMap<float>(tr.features.data(), static_cast<Eigen::Index>(tr.feature_size),
+                                            static_cast<Eigen::Index>(tr.steps)));
+      }
     }
   }
 
@@ -170,6 +199,7 @@ class PgEmitter {
     require_setup();
     buffer_->save(os);
     matd3_->save(os);
+    if (p_.reward == PgReward::novelty) novelty_->save(os);
   }
 
   /// Restores what save() wrote. @throws miqd::FormatError on a truncated or foreign stream.
@@ -180,6 +210,7 @@ class PgEmitter {
       throw FormatError("PgEmitter::load: the saved replay buffer has another layout");
     }
     matd3_->load(is);
+    if (p_.reward == PgReward::novelty) novelty_->load(is);
     *buffer_ = std::move(buffer);
   }
 
@@ -195,6 +226,7 @@ class PgEmitter {
   std::unique_ptr<rl::ReplayBuffer<float>> buffer_;
   std::unique_ptr<rl::Matd3<float>> matd3_;
   std::unique_ptr<variation::PolicyGradient<float>> pg_;
+  std::unique_ptr<intrinsic::Novelty<float>> novelty_;
   rl::Matd3Stats last_stats_{};
 };
 

@@ -123,6 +123,20 @@ class Matd3 {
    * @throws DimensionError when the buffer's layout does not match.
    */
   Matd3Stats train(const ReplayBuffer<T>& buffer, std::size_t steps, Rng& rng) {
+    return train(buffer, steps, rng, [](const Batch<T>&, MatrixX<T>& r) { (void)r; });
+  }
+
+  /**
+   * @brief As train(), with the rewards of every batch rewritten first (QD-PG's diversity
+   * critic learns from a novelty reward in place of the environment's).
+   * @tparam Relabel callable as `relabel(const Batch<T>& batch, MatrixX<T>& rewards)`;
+   *         `rewards` holds the batch's rewards (1 x n) on entry and is used as written.
+   * @param buffer the replay buffer. @param steps number of critic steps.
+   * @param rng batch sampling and smoothing noise. @param relabel the reward rewriter.
+   * @return losses and counts of this call.
+   */
+  template <class Relabel>
+  Matd3Stats train(const ReplayBuffer<T>& buffer, std::size_t steps, Rng& rng, Relabel&& relabel) {
     const auto& l = buffer.layout();
     if (l.state_size != critic_.state_size() || l.action_size != critic_.action_size() ||
         l.observation_size != actor_.observation_size()) {
@@ -139,7 +153,9 @@ class Matd3 {
     const MatrixX<T> none;
     for (std::size_t k = 0; k < steps; ++k) {
       buffer.sample(batch_, params_.batch_size, rng);
-      stats.critic_loss += critic_step(batch_, none, batch_.rewards, targets_, rng);
+      rewards_ = batch_.rewards;
+      relabel(static_cast<const Batch<T>&>(batch_), rewards_);
+      stats.critic_loss += critic_step(batch_, none, rewards_, targets_, rng);
       ++stats.critic_steps;
       const bool actor_turn = (++steps_ % params_.policy_delay) == 0;
       if (params_.critic_target_every_step || actor_turn) critic_.soft_update_targets();
@@ -233,6 +249,7 @@ class Matd3 {
   GreedyTeamActor<T> actor_;
   TargetActorValues<T> targets_;  // views actor_'s target parameters
   Batch<T> batch_;
+  MatrixX<T> rewards_;  // the batch rewards after relabelling
   MatrixX<T> next_values_, y_;
   std::uint64_t steps_ = 0;
 };
