@@ -7,23 +7,13 @@
 
 #include <sstream>
 
+#include "algorithm/toy_setup.hpp"
 #include "support/archives.hpp"
 
 namespace {
 
 using miqd::env::CoopPoint;
 using Algo = miqd::algorithm::Miqd<CoopPoint>;
-
-miqd::algorithm::LoopParams loop_params(std::uint64_t seed, std::size_t threads = 1) {
-  miqd::algorithm::LoopParams p;
-  p.batch_size = 8;
-  p.init_teams = 32;
-  p.threads = threads;
-  p.seed = seed;
-  p.actor_hidden = {16};
-  p.fitness_offset = -6.0;  // CoopPoint's lowest possible return (see map_elites.cpp)
-  return p;
-}
 
 /// MIQD scaled to the toy task: small critic and MINE, short training per iteration.
 miqd::algorithm::MiqdEmitterParams small_miqd() {
@@ -42,10 +32,8 @@ miqd::algorithm::MiqdEmitterParams small_miqd() {
   return mi;
 }
 
-miqd::archive::Grid grid() { return miqd::archive::Grid({.cells_per_dim = {10, 10}}, 1); }
-
 Algo make(std::uint64_t seed, std::size_t threads = 1, miqd::env::CoopPointParams task = {}) {
-  return Algo(loop_params(seed, threads), CoopPoint(task), grid(),
+  return Algo(miqd::test::toy_loop(seed, threads), CoopPoint(task), miqd::test::toy_grid(),
               miqd::algorithm::miqd_emitters(small_miqd()));
 }
 
@@ -131,7 +119,7 @@ TEST_CASE("Miqd raises the QD-score above MapElitesMA for the same evaluations")
   using Me = miqd::algorithm::MapElitesMA<CoopPoint>;
   double me_total = 0, mi_total = 0;
   for (std::uint64_t seed : {21u, 22u, 23u}) {
-    Me me(loop_params(seed), CoopPoint{}, grid());
+    Me me(miqd::test::toy_loop(seed), CoopPoint{}, miqd::test::toy_grid());
     me.initialise();
     Algo mi = make(seed);
     mi.initialise();

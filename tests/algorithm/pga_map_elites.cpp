@@ -7,46 +7,19 @@
 
 #include <sstream>
 
+#include "algorithm/toy_setup.hpp"
 #include "support/archives.hpp"
 
 namespace {
 
 using miqd::env::CoopPoint;
 
-miqd::algorithm::LoopParams loop_params(std::uint64_t seed, std::size_t threads = 1) {
-  miqd::algorithm::LoopParams p;
-  p.batch_size = 8;
-  p.init_teams = 32;
-  p.threads = threads;
-  p.seed = seed;
-  p.actor_hidden = {16};
-  p.fitness_offset = -6.0;  // CoopPoint's lowest possible return (see map_elites.cpp)
-  return p;
-}
-
-/// PGA-ME scaled to the toy task: small critic, short training per iteration.
-miqd::algorithm::PgEmitterParams small_pg() {
-  miqd::algorithm::PgEmitterParams pg;
-  pg.critic_steps = 40;
-  pg.buffer_capacity = 100000;
-  pg.matd3.batch_size = 64;
-  pg.matd3.critic.hidden_sizes = {64, 64};
-  pg.matd3.critic.learning_rate = 1e-3;
-  pg.matd3.actor.learning_rate = 1e-3;
-  pg.policy_gradient.steps = 20;
-  pg.policy_gradient.batch_size = 64;
-  pg.policy_gradient.learning_rate = 3e-3;
-  return pg;
-}
-
 using Pga = miqd::algorithm::PgaMapElitesMA<CoopPoint>;
 using Me = miqd::algorithm::MapElitesMA<CoopPoint>;
 
-miqd::archive::Grid grid() { return miqd::archive::Grid({.cells_per_dim = {10, 10}}, 1); }
-
 Pga make_pga(std::uint64_t seed, std::size_t threads = 1) {
-  return Pga(loop_params(seed, threads), CoopPoint{}, grid(),
-             miqd::algorithm::pga_me_emitters(small_pg()));
+  return Pga(miqd::test::toy_loop(seed, threads), CoopPoint{}, miqd::test::toy_grid(),
+             miqd::algorithm::pga_me_emitters(miqd::test::toy_pg()));
 }
 
 
@@ -56,7 +29,8 @@ TEST_CASE("PgaMapElitesMA: shares split the batch into GA, PG and the greedy act
   // Without termination every episode lasts exactly 50 steps, so the buffer size is known.
   miqd::env::CoopPointParams task;
   task.terminate_outside = false;
-  Pga algo(loop_params(1), CoopPoint(task), grid(), miqd::algorithm::pga_me_emitters(small_pg()));
+  Pga algo(miqd::test::toy_loop(1), CoopPoint(task), miqd::test::toy_grid(),
+           miqd::algorithm::pga_me_emitters(miqd::test::toy_pg()));
   const auto& [ga, pg] = algo.emitters();
   CHECK(ga.count(8) == 4);
   CHECK(pg.count(8) == 4);
@@ -103,7 +77,7 @@ TEST_CASE("PgaMapElitesMA beats MapElitesMA on QD-score for the same evaluations
   const int iterations = 100;
   double me_total = 0, pga_total = 0;
   for (std::uint64_t seed : {11u, 12u, 13u}) {
-    Me me(loop_params(seed), CoopPoint{}, grid());
+    Me me(miqd::test::toy_loop(seed), CoopPoint{}, miqd::test::toy_grid());
     me.initialise();
     Pga pga = make_pga(seed);
     pga.initialise();

@@ -7,44 +7,24 @@
 
 #include <sstream>
 
+#include "algorithm/toy_setup.hpp"
 #include "support/archives.hpp"
 
 namespace {
 
-using miqd::env::CoopPoint;
-using Algo = miqd::algorithm::QdPgMA<CoopPoint>;
-
-miqd::algorithm::LoopParams loop_params(std::uint64_t seed, std::size_t threads = 1) {
-  miqd::algorithm::LoopParams p;
-  p.batch_size = 8;
-  p.init_teams = 32;
-  p.threads = threads;
-  p.seed = seed;
-  p.actor_hidden = {16};
-  p.fitness_offset = -6.0;  // CoopPoint's lowest possible return (see map_elites.cpp)
-  return p;
-}
-
-miqd::algorithm::PgEmitterParams small_pg() {
-  miqd::algorithm::PgEmitterParams pg;
-  pg.critic_steps = 40;
-  pg.buffer_capacity = 100000;
-  pg.matd3.batch_size = 64;
-  pg.matd3.critic.hidden_sizes = {64, 64};
-  pg.matd3.critic.learning_rate = 1e-3;
-  pg.matd3.actor.learning_rate = 1e-3;
-  pg.policy_gradient.steps = 20;
-  pg.policy_gradient.batch_size = 64;
-  pg.policy_gradient.learning_rate = 3e-3;
+// QD-PG on the toy task: PGA-ME's scaled emitter, novelty threshold for continuous features.
+miqd::algorithm::PgEmitterParams toy_pg_params() {
+  miqd::algorithm::PgEmitterParams pg = miqd::test::toy_pg();
   pg.novelty.threshold = 0.02;
   return pg;
 }
 
-miqd::archive::Grid grid() { return miqd::archive::Grid({.cells_per_dim = {10, 10}}, 1); }
+using miqd::env::CoopPoint;
+using Algo = miqd::algorithm::QdPgMA<CoopPoint>;
 
 Algo make(std::uint64_t seed, std::size_t threads = 1) {
-  return Algo(loop_params(seed, threads), CoopPoint{}, grid(),
-              miqd::algorithm::qd_pg_emitters(small_pg(), small_pg()));
+  return Algo(miqd::test::toy_loop(seed, threads), CoopPoint{}, miqd::test::toy_grid(),
+              miqd::algorithm::qd_pg_emitters(toy_pg_params(), toy_pg_params()));
 }
 
 }  // namespace

@@ -1,0 +1,46 @@
+// The algorithm tests' shared set-up on env::CoopPoint: the loop's parameters and the
+// gradient emitters scaled down to the toy task (small critic, short training).
+#pragma once
+
+#include <miqd/algorithm/pg_emitter.hpp>
+#include <miqd/algorithm/qd_loop.hpp>
+#include <miqd/archive/grid.hpp>
+
+#include <cstddef>
+#include <cstdint>
+
+namespace miqd::test {
+
+// Batch 8 as in the paper, 32 initial teams, 16-unit actors. Per step CoopPoint's reward is
+// >= -(s + c) per coordinate (s = 0.05, c = 0.01, 2 coordinates, 50 steps): every return is
+// >= -6, so with this offset every elite adds to the QD-score.
+inline algorithm::LoopParams toy_loop(std::uint64_t seed, std::size_t threads = 1) {
+  algorithm::LoopParams p;
+  p.batch_size = 8;
+  p.init_teams = 32;
+  p.threads = threads;
+  p.seed = seed;
+  p.actor_hidden = {16};
+  p.fitness_offset = -6.0;
+  return p;
+}
+
+// PGA-ME's emitter scaled to the toy task.
+inline algorithm::PgEmitterParams toy_pg() {
+  algorithm::PgEmitterParams pg;
+  pg.critic_steps = 40;
+  pg.buffer_capacity = 100000;
+  pg.matd3.batch_size = 64;
+  pg.matd3.critic.hidden_sizes = {64, 64};
+  pg.matd3.critic.learning_rate = 1e-3;
+  pg.matd3.actor.learning_rate = 1e-3;
+  pg.policy_gradient.steps = 20;
+  pg.policy_gradient.batch_size = 64;
+  pg.policy_gradient.learning_rate = 3e-3;
+  return pg;
+}
+
+// A 10 x 10 grid over the unit square (resized to the team by the loop).
+inline archive::Grid toy_grid() { return archive::Grid({.cells_per_dim = {10, 10}}, 1); }
+
+}  // namespace miqd::test
