@@ -73,23 +73,7 @@ TEST_CASE("Miqd: shares, fragment descriptors in the buffer, critic and MINE tra
 }
 
 TEST_CASE("Miqd: thread count does not change the archive; resume is exact") {
-  Algo a = make(4, 1), b = make(4, 2);
-  a.initialise();
-  b.initialise();
-  for (int i = 0; i < 3; ++i) {
-    a.step();
-    b.step();
-  }
-  CHECK(miqd::test::same_archive(a.archive(), b.archive()));
-  std::stringstream state;
-  a.save(state);
-  Algo c = make(4, 1);
-  c.load(state);
-  for (int i = 0; i < 2; ++i) {
-    a.step();
-    c.step();
-  }
-  CHECK(miqd::test::same_archive(a.archive(), c.archive()));
+  miqd::test::check_threads_and_resume([](std::size_t threads) { return make(4, threads); });
 }
 
 TEST_CASE("Miqd: a truncated state is refused and the loop keeps its own") {

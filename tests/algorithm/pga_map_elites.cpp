@@ -46,24 +46,7 @@ TEST_CASE("PgaMapElitesMA: shares split the batch into GA, PG and the greedy act
 }
 
 TEST_CASE("PgaMapElitesMA: thread count does not change the archive; resume is exact") {
-  Pga a = make_pga(3, 1), b = make_pga(3, 2);
-  a.initialise();
-  b.initialise();
-  for (int i = 0; i < 3; ++i) {
-    a.step();
-    b.step();
-  }
-  CHECK(miqd::test::same_archive(a.archive(), b.archive()));
-
-  std::stringstream state;
-  a.save(state);
-  Pga c = make_pga(3, 1);
-  c.load(state);
-  for (int i = 0; i < 2; ++i) {
-    a.step();
-    c.step();
-  }
-  CHECK(miqd::test::same_archive(a.archive(), c.archive()));
+  miqd::test::check_threads_and_resume([](std::size_t threads) { return make_pga(3, threads); });
 }
 
 TEST_SUITE("slow") {

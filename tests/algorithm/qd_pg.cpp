@@ -47,21 +47,5 @@ TEST_CASE("QdPgMA: a quality and a diversity emitter share the batch; both criti
 }
 
 TEST_CASE("QdPgMA: thread count does not change the archive; resume is exact") {
-  Algo a = make(7, 1), b = make(7, 2);
-  a.initialise();
-  b.initialise();
-  for (int i = 0; i < 3; ++i) {
-    a.step();
-    b.step();
-  }
-  CHECK(miqd::test::same_archive(a.archive(), b.archive()));
-  std::stringstream state;
-  a.save(state);
-  Algo c = make(7, 1);
-  c.load(state);
-  for (int i = 0; i < 2; ++i) {
-    a.step();
-    c.step();
-  }
-  CHECK(miqd::test::same_archive(a.archive(), c.archive()));
+  miqd::test::check_threads_and_resume([](std::size_t threads) { return make(7, threads); });
 }

@@ -8,6 +8,11 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <sstream>
+
+#include <doctest/doctest.h>
+
+#include "support/archives.hpp"
 
 namespace miqd::test {
 
@@ -42,5 +47,30 @@ inline algorithm::PgEmitterParams toy_pg() {
 
 // A 10 x 10 grid over the unit square (resized to the team by the loop).
 inline archive::Grid toy_grid() { return archive::Grid({.cells_per_dim = {10, 10}}, 1); }
+
+// The two reproducibility properties every algorithm must have, checked the same way for
+// each: 3 iterations on 1 and on 2 threads give the same archive, and a loop loaded from a
+// state saved after them continues for 2 iterations exactly like the original.
+// `make(threads)` builds the algorithm with a fixed seed.
+template <class Make>
+void check_threads_and_resume(Make make) {
+  auto a = make(1), b = make(2);
+  a.initialise();
+  b.initialise();
+  for (int i = 0; i < 3; ++i) {
+    a.step();
+    b.step();
+  }
+  CHECK(same_archive(a.archive(), b.archive()));
+  std::stringstream state;
+  a.save(state);
+  auto c = make(1);
+  c.load(state);
+  for (int i = 0; i < 2; ++i) {
+    a.step();
+    c.step();
+  }
+  CHECK(same_archive(a.archive(), c.archive()));
+}
 
 }  // namespace miqd::test
