@@ -15,26 +15,9 @@ namespace {
 using miqd::env::CoopPoint;
 using Algo = miqd::algorithm::Miqd<CoopPoint>;
 
-/// MIQD scaled to the toy task: small critic and MINE, short training per iteration.
-miqd::algorithm::MiqdEmitterParams small_miqd() {
-  miqd::algorithm::MiqdEmitterParams mi;
-  mi.critic_steps = 40;
-  mi.batch_size = 64;
-  mi.buffer_capacity = 100000;
-  mi.half_window = 5;
-  mi.critic.hidden_sizes = {64, 64};
-  mi.critic.learning_rate = 1e-3;
-  mi.mine.hidden = {32, 32};
-  mi.mine.lr = 1e-3;
-  mi.policy_gradient.steps = 20;
-  mi.policy_gradient.batch_size = 64;
-  mi.policy_gradient.learning_rate = 3e-3;
-  return mi;
-}
-
 Algo make(std::uint64_t seed, std::size_t threads = 1, miqd::env::CoopPointParams task = {}) {
   return Algo(miqd::test::toy_loop(seed, threads), CoopPoint(task), miqd::test::toy_grid(),
-              miqd::algorithm::miqd_emitters(small_miqd()));
+              miqd::algorithm::miqd_emitters(miqd::test::toy_miqd()));
 }
 
 

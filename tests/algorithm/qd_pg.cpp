@@ -12,19 +12,12 @@
 
 namespace {
 
-// QD-PG on the toy task: PGA-ME's scaled emitter, novelty threshold for continuous features.
-miqd::algorithm::PgEmitterParams toy_pg_params() {
-  miqd::algorithm::PgEmitterParams pg = miqd::test::toy_pg();
-  pg.novelty.threshold = 0.02;
-  return pg;
-}
-
 using miqd::env::CoopPoint;
 using Algo = miqd::algorithm::QdPgMA<CoopPoint>;
 
 Algo make(std::uint64_t seed, std::size_t threads = 1) {
   return Algo(miqd::test::toy_loop(seed, threads), CoopPoint{}, miqd::test::toy_grid(),
-              miqd::algorithm::qd_pg_emitters(toy_pg_params(), toy_pg_params()));
+              miqd::algorithm::qd_pg_emitters(miqd::test::toy_qd_pg(), miqd::test::toy_qd_pg()));
 }
 
 }  // namespace

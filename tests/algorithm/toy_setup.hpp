@@ -2,6 +2,7 @@
 // gradient emitters scaled down to the toy task (small critic, short training).
 #pragma once
 
+#include <miqd/algorithm/miqd_emitter.hpp>
 #include <miqd/algorithm/pg_emitter.hpp>
 #include <miqd/algorithm/qd_loop.hpp>
 #include <miqd/archive/grid.hpp>
@@ -43,6 +44,31 @@ inline algorithm::PgEmitterParams toy_pg() {
   pg.policy_gradient.batch_size = 64;
   pg.policy_gradient.learning_rate = 3e-3;
   return pg;
+}
+
+// QD-PG on the toy task: PGA-ME's scaled emitter, novelty threshold for continuous features.
+inline algorithm::PgEmitterParams toy_qd_pg() {
+  algorithm::PgEmitterParams pg = toy_pg();
+  pg.novelty.threshold = 0.02;
+  return pg;
+}
+
+// MIQD's gradient emitter scaled to the toy task: small critic and MINE, short training,
+// fragments of 11 steps in 50-step episodes.
+inline algorithm::MiqdEmitterParams toy_miqd() {
+  algorithm::MiqdEmitterParams mi;
+  mi.critic_steps = 40;
+  mi.batch_size = 64;
+  mi.buffer_capacity = 100000;
+  mi.half_window = 5;
+  mi.critic.hidden_sizes = {64, 64};
+  mi.critic.learning_rate = 1e-3;
+  mi.mine.hidden = {32, 32};
+  mi.mine.lr = 1e-3;
+  mi.policy_gradient.steps = 20;
+  mi.policy_gradient.batch_size = 64;
+  mi.policy_gradient.learning_rate = 3e-3;
+  return mi;
 }
 
 // A 10 x 10 grid over the unit square (resized to the team by the loop).

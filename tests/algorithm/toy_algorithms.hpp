@@ -1,0 +1,48 @@
+// Every algorithm alias built on the toy set-up (CoopPoint, 10 x 10 grid, scaled-down
+// gradient emitters), so that tests comparing or pinning algorithms build them one way.
+#pragma once
+
+#include <miqd/algorithm/map_elites.hpp>
+#include <miqd/algorithm/miqd.hpp>
+#include <miqd/algorithm/pga_map_elites.hpp>
+#include <miqd/algorithm/qd_pg.hpp>
+#include <miqd/env/coop_point.hpp>
+
+#include <cstddef>
+#include <cstdint>
+
+#include "algorithm/toy_setup.hpp"
+
+namespace miqd::test {
+
+using ToyMe = algorithm::MapElitesMA<env::CoopPoint>;
+using ToyPga = algorithm::PgaMapElitesMA<env::CoopPoint>;
+using ToyQdPg = algorithm::QdPgMA<env::CoopPoint>;
+using ToyMiqd = algorithm::Miqd<env::CoopPoint>;
+
+inline ToyMe toy_map_elites(std::uint64_t seed, std::size_t threads = 1,
+                            env::CoopPointParams task = {}) {
+  return ToyMe(toy_loop(seed, threads), env::CoopPoint(task), toy_grid());
+}
+
+inline ToyPga toy_pga_me(std::uint64_t seed, std::size_t threads = 1,
+                         env::CoopPointParams task = {}) {
+  return ToyPga(toy_loop(seed, threads), env::CoopPoint(task), toy_grid(),
+                algorithm::pga_me_emitters(toy_pg()));
+}
+
+inline ToyQdPg toy_qd_pg_ma(std::uint64_t seed, std::size_t threads = 1,
+                            env::CoopPointParams task = {}) {
+  return ToyQdPg(toy_loop(seed, threads), env::CoopPoint(task), toy_grid(),
+                 algorithm::qd_pg_emitters(toy_qd_pg(), toy_qd_pg()));
+}
+
+// `mi` overrides the gradient emitter's parameters (e.g. an ablation of toy_miqd()).
+inline ToyMiqd toy_miqd_loop(std::uint64_t seed, std::size_t threads = 1,
+                             env::CoopPointParams task = {},
+                             algorithm::MiqdEmitterParams mi = toy_miqd()) {
+  return ToyMiqd(toy_loop(seed, threads), env::CoopPoint(task), toy_grid(),
+                 algorithm::miqd_emitters(std::move(mi)));
+}
+
+}  // namespace miqd::test
