@@ -135,27 +135,70 @@ class MiqdEmitter {
     double critic_loss = 0, mi = 0;
     for (std::size_t k = 0; k < p_.critic_steps; ++k) {
       buffer_->sample(batch_, p_.batch_size, rng);
-      const auto n = static_cast<Eigen::Index>(batch_.size());
       mi += mine_->train(batch_, rng);
       // One target descriptor for the step, drawn from the fragments that occurred.
-      const auto pick = static_cast<Eigen::Index>(rng.uniform_int(static_cast<std::uint64_t>(n)));
-      fd_star_ = batch_.fragment_descriptors.col(pick).replicate(1, n);
-      set_neighbours(ctx.archive, batch_.fragment_descriptors.col(pick));
-      rewards_ = batch_.rewards;
-      if (p_.mi_weight > 0) {
-        intrinsic_.resize(1, n);
-        mine_->rewards(batch_, fd_star_.leftCols(1), intrinsic_);
-        rewards_ += static_cast<float>(p_.mi_weight) * intrinsic_;
-      }
-      next_.resize(1, n);
-      targets_->next_values(*critic_, batch_, fd_star_, rng, next_);
-      y_.resize(1, n);
-      critic_->compute_targets(rewards_, batch_.dones, next_, y_);
+      const auto pick = static_cast<Eigen::Index>(
+          rng.uniform_int(static_cast<std::uint64_t>(batch_.size())));
+      fd_pick_ = batch_.fragment_descriptors.col(pick);
+      td_targets(ctx.archive, batch_, fd_pick_, rng, y_);
       critic_loss += critic_->update(batch_.states, batch_.actions, fd_star_, y_);
       critic_->soft_update_targets();
     }
     last_critic_loss_ = critic_loss / static_cast<double>(p_.critic_steps);
     last_mi_ = mi / static_cast<double>(p_.critic_steps);
+  }
+
+  /**
+   * @brief The TD targets of one critic step (step 2 above) for `batch` and one target
+   * descriptor: y = r + lambda I(s, u; fd*) + gamma (1 - done) max_{i in N_K(fd*)} min_j
+   * Q'_j(s', pi_i(o'), fd*).
+   *
+   * prepare() calls it once per critic step; it is public so that the target's parts can
+   * be checked on a fixed batch. Afterwards candidate_teams() holds the N_K(fd*) teams.
+   *
+   * @param archive the elites (the candidates N_K(fd*) are its nearest to fd*).
+   * @param batch transitions sampled from buffer().
+   * @param fd_star the target descriptor, feature_size values.
+   * @param rng smoothing noise of the candidates' actions.
+   * @param y output, 1 x batch.size().
+   */
+  template <class Archive>
+  void td_targets(const Archive& archive, const rl::Batch<float>& batch,
+                  const Eigen::Ref<const VectorX<float>>& fd_star, Rng& rng, MatrixX<float>& y) {
+    require_setup();
+    const auto n = static_cast<Eigen::Index>(batch.size());
+    fd_star_ = fd_star.replicate(1, n);
+    std::vector<std::span<const float>> teams;
+    for (auto c : neighbour_cells(archive, fd_star)) teams.push_back(archive.solution(c));
+    targets_->set_teams(std::move(teams));
+    rewards_ = batch.rewards;
+    if (p_.mi_weight > 0) {
+      intrinsic_.resize(1, n);
+      mine_->rewards(batch, fd_star_.leftCols(1), intrinsic_);
+      rewards_ += static_cast<float>(p_.mi_weight) * intrinsic_;
+    }
+    next_.resize(1, n);
+    targets_->next_values(*critic_, batch, fd_star_, rng, next_);
+    y.resize(1, n);
+    critic_->compute_targets(rewards_, batch.dones, next_, y);
+  }
+
+  /**
+   * @brief N_K(fd): the `neighbours` elites whose descriptors are nearest `fd` (eq. 13),
+   * nearest first, whose target actions bootstrap the critic's target.
+   * @param archive the elites. @param fd a descriptor, feature_size values.
+   */
+  template <class Archive>
+  [[nodiscard]] std::vector<std::size_t> neighbour_cells(
+      const Archive& archive, const Eigen::Ref<const VectorX<float>>& fd) const {
+    return archive.nearest(std::span<const float>(fd.data(), static_cast<std::size_t>(fd.size())),
+                           p_.neighbours);
+  }
+
+  /// The candidate teams of the last td_targets() (views into the archive).
+  [[nodiscard]] std::span<const std::span<const float>> candidate_teams() const {
+    require_setup();
+    return targets_->teams();
   }
 
   /**
@@ -225,6 +268,8 @@ class MiqdEmitter {
   [[nodiscard]] const rl::ReplayBuffer<float>& buffer() const { require_setup(); return *buffer_; }
   /// The conditioned critic (after setup()).
   [[nodiscard]] const rl::TwinCritic<float>& critic() const { require_setup(); return *critic_; }
+  /// MINE's statistics network T(s, u, fd) (after setup()).
+  [[nodiscard]] const intrinsic::Mine<float>& mine() const { require_setup(); return *mine_; }
   /// Mean TD loss of the last prepare().
   [[nodiscard]] double last_critic_loss() const noexcept { return last_critic_loss_; }
   /// Mean MINE estimate of I((s, u); fd) over the last prepare(), in nats.
@@ -251,15 +296,6 @@ class MiqdEmitter {
   }
 
  private:
-  template <class Archive>
-  void set_neighbours(const Archive& archive, const Eigen::Ref<const VectorX<float>>& fd) {
-    const std::span<const float> d(fd.data(), static_cast<std::size_t>(fd.size()));
-    const auto cells = archive.nearest(d, p_.neighbours);
-    std::vector<std::span<const float>> teams;
-    teams.reserve(cells.size());
-    for (auto c : cells) teams.push_back(archive.solution(c));
-    targets_->set_teams(std::move(teams));
-  }
   bool trainable() const {
     return buffer_->size() >= p_.batch_size && buffer_->size() >= p_.policy_gradient.batch_size;
   }
@@ -274,6 +310,7 @@ class MiqdEmitter {
   std::unique_ptr<rl::TeamSetMaxValues<float>> targets_;
   std::unique_ptr<variation::PolicyGradient<float>> pg_;
   rl::Batch<float> batch_;
+  VectorX<float> fd_pick_;
   MatrixX<float> fd_star_, rewards_, intrinsic_, next_, y_;
   std::vector<float> fragments_;
   std::vector<double> workspace_;

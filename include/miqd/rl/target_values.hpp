@@ -238,6 +238,8 @@ class TeamSetMaxValues {
 
   /// Number of candidate teams.
   [[nodiscard]] std::size_t num_teams() const noexcept { return teams_.size(); }
+  /// The candidate teams, as given to set_teams().
+  [[nodiscard]] std::span<const std::span<const T>> teams() const noexcept { return teams_; }
 
   /**
    * @brief V(s'_i) = max over teams of min_j Q'_j(s'_i, u'_i, d_i) (models
