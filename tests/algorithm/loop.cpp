@@ -1,0 +1,172 @@
+// The generic loop's own duties: bookkeeping of invalid offspring, and a failed load that
+// leaves the loop exactly as it was.
+#include <doctest/doctest.h>
+
+#include <miqd/algorithm/cem_emitter.hpp>
+#include <miqd/algorithm/pg_emitter.hpp>
+#include <miqd/algorithm/qd_loop.hpp>
+#include <miqd/archive/grid.hpp>
+#include <miqd/env/coop_point.hpp>
+
+#include <cmath>
+#include <cstddef>
+#include <limits>
+#include <sstream>
+#include <string>
+#include <tuple>
+#include <vector>
+
+#include "algorithm/toy_algorithms.hpp"
+
+namespace {
+
+using miqd::env::CoopPoint;
+
+// An emitter whose teams are all NaN: each of their episodes is invalid at the first step.
+struct NanTeams {
+  std::size_t n = 0;
+  [[nodiscard]] std::size_t count(std::size_t) const { return n; }
+  [[nodiscard]] bool needs_transitions() const { return false; }
+  template <class Ctx>
+  void prepare(Ctx&, miqd::Rng&) {}
+  template <class Ctx>
+  void emit(Ctx&, miqd::Rng&, miqd::MatrixX<float>& out, std::size_t first, std::size_t count) {
+    out.middleCols(static_cast<Eigen::Index>(first), static_cast<Eigen::Index>(count))
+        .setConstant(std::numeric_limits<float>::quiet_NaN());
+  }
+  template <class Ctx, class Batch, class Results>
+  void observe(Ctx&, const Batch&, const Results&) {}
+};
+
+// Six NaN teams, the greedy actor of a PG emitter and one CEM sample per batch of 8.
+struct WithInvalidParts {
+  using environment_type = CoopPoint;
+  using archive_type = miqd::archive::Grid;
+  using emitters_type =
+      std::tuple<NanTeams, miqd::algorithm::PgEmitter, miqd::algorithm::CemEmitter>;
+};
+
+// Where each record of QdLoop::save() ends: the 24-byte header, the archive, then each
+// emitter that saves state, in tuple order.
+template <class Algo>
+std::vector<std::size_t> record_ends(Algo& algo) {
+  std::vector<std::size_t> ends{24};
+  std::ostringstream archive;
+  algo.archive().write(archive);
+  ends.push_back(ends.back() + archive.str().size());
+  std::apply(
+      [&](const auto&... e) {
+        (
+            [&] {
+              if constexpr (requires(std::ostream& os) { e.save(os); }) {
+                std::ostringstream os;
+                e.save(os);
+                ends.push_back(ends.back() + os.str().size());
+              }
+            }(),
+            ...);
+      },
+      algo.emitters());
+  return ends;
+}
+
+template <class Algo>
+std::string saved(const Algo& algo) {
+  std::ostringstream os;
+  algo.save(os);
+  return os.str();
+}
+
+// A state cut in the middle of each record in turn is refused, and the loop that refused
+// it saves the very bytes it saved before (archive, counters and every emitter restored).
+template <class Make>
+void check_failed_loads_restore(Make make) {
+  auto source = make(61);
+  source.initialise();
+  source.step();
+  const std::string state = saved(source);
+  const auto ends = record_ends(source);
+  REQUIRE(ends.back() == state.size());
+  auto target = make(62);
+  target.initialise();
+  target.step();
+  target.step();
+  const std::string before = saved(target);
+  REQUIRE(before != state);
+  for (std::size_t r = 0; r + 1 < ends.size(); ++r) {
+    CAPTURE(r);
+    const std::size_t cut = ends[r] + (ends[r + 1] - ends[r]) / 2;
+    std::istringstream truncated(state.substr(0, cut));
+    CHECK_THROWS_AS(target.load(truncated), miqd::FormatError);
+    CHECK(saved(target) == before);
+  }
+  // The loop still works, and a whole state loads.
+  target.step();
+  std::istringstream whole(state);
+  target.load(whole);
+  CHECK(saved(target) == state);
+}
+
+}  // namespace
+
+TEST_CASE("QdLoop: invalid offspring are counted, kept out of the archive, buffers and CEM") {
+  CoopPoint::params_type task;
+  task.terminate_outside = false;  // every valid episode lasts 50 steps
+  auto pg = miqd::test::toy_pg();
+  pg.share = 1.0 / 8;  // the greedy actor only
+  miqd::algorithm::QdLoop<WithInvalidParts> algo(
+      miqd::test::toy_loop(63), CoopPoint(task), miqd::test::toy_grid(),
+      {NanTeams{6}, miqd::algorithm::PgEmitter(pg), miqd::algorithm::CemEmitter({.share = 1.0 / 8})});
+  algo.initialise();
+  const auto& buffer = std::get<1>(algo.emitters()).buffer();
+  REQUIRE(buffer.size() == 32 * 50);
+  for (int i = 1; i <= 3; ++i) {
+    const auto s = algo.step();
+    CHECK(s.invalid == 6);
+    CHECK(s.added + s.improved + s.rejected == 2);
+    CHECK(s.evaluations == 32 + 8u * static_cast<std::size_t>(i));
+    // Only the two valid episodes entered the replay buffer.
+    CHECK(buffer.size() == (32 + 2u * static_cast<std::size_t>(i)) * 50);
+    CHECK(std::isfinite(s.best_offspring));
+  }
+  for (auto c : algo.archive().occupied_cells()) {
+    CHECK(std::isfinite(algo.archive().fitness(c)));
+    for (float x : algo.archive().solution(c)) REQUIRE(std::isfinite(x));
+  }
+  // Three CEM refits from two valid teams each: with the NaN teams counted, the kept half
+  // of 8 would hold NaN teams and the mean would be NaN.
+  const auto* cem = std::get<2>(algo.emitters()).distribution();
+  REQUIRE(cem != nullptr);
+  CHECK(cem->generation() == 3);
+  for (double m : cem->mean()) REQUIRE(std::isfinite(m));
+  for (double v : cem->variance()) REQUIRE(std::isfinite(v));
+}
+
+TEST_CASE("QdLoop: the statistics account for every offspring, for every alias") {
+  auto check = [](auto algo) {
+    algo.initialise();
+    for (int i = 0; i < 2; ++i) {
+      const auto s = algo.step();
+      CHECK(s.added + s.improved + s.rejected + s.invalid == algo.params().batch_size);
+    }
+  };
+  check(miqd::test::toy_map_elites(64));
+  check(miqd::test::toy_pga_me(64));
+  check(miqd::test::toy_qd_pg_ma(64));
+  check(miqd::test::toy_miqd_loop(64));
+}
+
+TEST_CASE("QdLoop::load: a state cut inside any record leaves every alias as it was") {
+  SUBCASE("MapElitesMA") {
+    check_failed_loads_restore([](std::uint64_t s) { return miqd::test::toy_map_elites(s); });
+  }
+  SUBCASE("PgaMapElitesMA") {
+    check_failed_loads_restore([](std::uint64_t s) { return miqd::test::toy_pga_me(s); });
+  }
+  SUBCASE("QdPgMA") {
+    check_failed_loads_restore([](std::uint64_t s) { return miqd::test::toy_qd_pg_ma(s); });
+  }
+  SUBCASE("Miqd") {
+    check_failed_loads_restore([](std::uint64_t s) { return miqd::test::toy_miqd_loop(s); });
+  }
+}
