@@ -8,11 +8,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <span>
 #include <sstream>
 #include <string>
 #include <vector>
 
+#include "support/approx.hpp"
 #include "support/seed.hpp"
 
 namespace {
@@ -148,7 +150,16 @@ TEST_CASE("TargetActorValues: smoothing noise is clipped and actions stay in [-1
     }
   }
   REQUIRE(n > 1000);
-  CHECK(std::sqrt(s2 / n) == doctest::Approx(0.2).epsilon(0.08));
+  // Those entries are never clipped to [-1, 1] (|u0| + 0.5 < 1), so diff is N(0, 0.2^2)
+  // clipped at +-c = 0.5 (values beyond set to +-c): with a = c / sigma,
+  // E[diff^2] = sigma^2 (P(|Z| < a) - 2 a phi(a)) + c^2 P(|Z| > a), an rms of 0.1977.
+  // The sample rms has a standard error of at most sigma / sqrt(2 n) (the normal's; the
+  // clip only shortens the tails), and 4 standard errors bound it.
+  const double sigma = 0.2, c = 0.5, a = c / sigma;
+  const double outside = std::erfc(a / std::sqrt(2.0));  // P(|Z| > a)
+  const double phi = std::exp(-0.5 * a * a) / std::sqrt(2.0 * std::numbers::pi);
+  const double rms = std::sqrt(sigma * sigma * (1.0 - outside - 2.0 * a * phi) + c * c * outside);
+  CHECK(std::abs(std::sqrt(s2 / n) - rms) < 4.0 * sigma / std::sqrt(2.0 * n));
   CHECK(diff.cwiseAbs().maxCoeff() > 0.45);  // the clip is reached sometimes
 }
 
@@ -222,7 +233,9 @@ TEST_CASE("GreedyTeamActor: the first step follows the sign of d(-mean Q1(s, pi(
     const double g = (loss(tp) - loss(tm)) / 2e-6;
     if (std::abs(g) < 1e-6) continue;
     ++checked;
-    CHECK(delta(k) == doctest::Approx(g > 0 ? -1e-5 : 1e-5).epsilon(1e-3));
+    // Adam's first step is -lr g / (|g| + eps) exactly (eps = 1e-8: within 1 % of -lr sign(g)
+    // for |g| >= 1e-6); relative, so a flipped sign or a missing step fails.
+    CHECK(delta(k) == miqd::test::rel(-1e-5 * g / (std::abs(g) + 1e-8), 1e-6));
   }
   CHECK(checked > static_cast<int>(theta0.size()) / 2);
   // The target is untouched by the actor step and follows by Polyak averaging.

@@ -11,6 +11,7 @@
 #include <span>
 #include <vector>
 
+#include "support/approx.hpp"
 #include "support/seed.hpp"
 
 namespace {
@@ -79,6 +80,31 @@ double mean_q1(rl::TwinCritic<float>& critic, const TeamLayout& layout,
   MatrixX<float> dd = d.size() ? MatrixX<float>(d.replicate(1, s.cols())) : MatrixX<float>();
   critic.q_values(s, u, dd, q1, q2);
   return q1.mean();
+}
+
+// Mean over a batch of Q_1(s, pi_theta(o)) for a double-precision copy of a critic head and
+// a team vector theta: an objective to differentiate by finite differences.
+double batch_q1(miqd::nn::Mlp<double>& q1, const TeamLayout& layout, const VectorX<double>& theta,
+                const rl::Batch<float>& batch) {
+  const std::span<const double> team(theta.data(), static_cast<std::size_t>(theta.size()));
+  VectorX<double> x(static_cast<Eigen::Index>(q1.input_size())), y(1);
+  double sum = 0;
+  for (Eigen::Index j = 0; j < batch.states.cols(); ++j) {
+    x.head(4) = batch.states.col(j).cast<double>();
+    Eigen::Index in = 0, out = 4;
+    for (std::size_t agent = 0; agent < layout.num_agents(); ++agent) {
+      miqd::nn::ConstMlpView<double> actor(layout.agent(agent), layout.agent_span(team, agent));
+      const auto n_in = static_cast<Eigen::Index>(actor.input_size());
+      const auto n_out = static_cast<Eigen::Index>(actor.output_size());
+      const VectorX<double> o = batch.observations.col(j).segment(in, n_in).cast<double>();
+      actor.forward(o, x.segment(out, n_out));
+      in += n_in;
+      out += n_out;
+    }
+    q1.forward(x, y);
+    sum += y(0);
+  }
+  return sum / static_cast<double>(batch.states.cols());
 }
 
 }  // namespace
@@ -151,15 +177,16 @@ TEST_CASE("PolicyGradient: results do not depend on the number of threads") {
 }
 
 TEST_CASE("PolicyGradient: one step is -lr sign(dL/dtheta) (fresh Adam state per offspring)") {
-  // With one Adam step from fresh moments, theta moves by -lr * sign(g): comparing with the
-  // greedy actor's own first step (checked against finite differences in matd3.cpp) on the
-  // same batch would need the same sample, so check the sign against the Q_1 improvement:
-  // after one tiny step every offspring's batch objective rises.
+  // One Adam step from fresh moments moves theta by -lr g / (|g| + eps), i.e. -lr sign(g)
+  // for the loss L = -J, J the mean Q_1 over the step's batch. Offspring i draws that batch
+  // from root.split(i), so the test draws it again and takes the sign of dJ/dtheta from
+  // finite differences of J in double precision.
   miqd::Rng rng(22);
   const auto layout = team_layout();
   auto buffer = random_buffer(rng);
   rl::TwinCritic<float> critic(4, 3, small_critic(), rng);
-  PolicyGradient<float> pg(layout, {.steps = 1, .learning_rate = 1e-4, .batch_size = 200});
+  const double lr = 1e-4;
+  PolicyGradient<float> pg(layout, {.steps = 1, .learning_rate = lr, .batch_size = 200});
   const MatrixX<float> parents = random_teams(layout, 3, rng);
   MatrixX<float> a(parents.rows(), 3), b(parents.rows(), 3);
   const miqd::Rng root(9);
@@ -167,16 +194,34 @@ TEST_CASE("PolicyGradient: one step is -lr sign(dL/dtheta) (fresh Adam state per
   pg.apply_batch(root, parents, b, critic, buffer);
   CHECK(a == b);  // no state carried from one call (or offspring) to the next
   const MatrixX<float> delta = a - parents;
-  // Every parameter with a non-zero gradient moved by exactly lr (Adam's first step).
-  int moved = 0;
-  for (Eigen::Index k = 0; k < delta.size(); ++k) {
-    const float x = std::abs(delta.data()[k]);
-    if (x > 0) {
-      ++moved;
-      CHECK(x == doctest::Approx(1e-4).epsilon(2e-2));
+  miqd::nn::Mlp<double> q1(critic.head(0).layout());
+  q1.parameters() = critic.head(0).parameters().cast<double>();
+  for (Eigen::Index i = 0; i < parents.cols(); ++i) {
+    CAPTURE(i);
+    miqd::Rng stream = root.split(static_cast<std::uint64_t>(i));
+    rl::Batch<float> batch;
+    buffer.sample(batch, 200, stream);
+    const VectorX<double> theta = parents.col(i).cast<double>();
+    int signed_steps = 0;
+    for (Eigen::Index k = 0; k < theta.size(); ++k) {
+      VectorX<double> up = theta, down = theta;
+      up(k) += 1e-6;
+      down(k) -= 1e-6;
+      const double g = (batch_q1(q1, layout, up, batch) - batch_q1(q1, layout, down, batch)) / 2e-6;
+      // Float parameters near 0.5 round the step by up to 3e-8 (3e-4 of lr); eps / |g| adds
+      // at most 1e-4 where the sign is checked.
+      if (std::abs(g) > 1e-4) {
+        ++signed_steps;
+        CHECK(delta(k, i) == miqd::test::rel(g > 0 ? lr : -lr, 1e-3));
+      } else {
+        CHECK(std::abs(delta(k, i)) < lr * (1 + 1e-3));
+      }
     }
+    CHECK(signed_steps > theta.size() / 2);
+    // So the step climbs J on its batch.
+    CHECK(batch_q1(q1, layout, a.col(i).cast<double>(), batch) >
+          batch_q1(q1, layout, theta, batch));
   }
-  CHECK(moved > delta.size() / 2);
 }
 
 TEST_CASE("PolicyGradient: a conditioned critic needs d* and uses it") {

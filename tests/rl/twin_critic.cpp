@@ -6,6 +6,7 @@
 #include <cmath>
 #include <vector>
 
+#include "support/approx.hpp"
 #include "support/seed.hpp"
 
 namespace {
@@ -183,7 +184,9 @@ TEST_CASE("TwinCritic: the first Adam step follows the sign of the TD-loss gradi
     const double g = (lp - lm) / 2e-6;
     if (std::abs(g) < 1e-5) continue;
     ++checked;
-    CHECK(delta(i) == doctest::Approx(g > 0 ? -1e-4 : 1e-4).epsilon(1e-3));
+    // Adam's first step is -lr g / (|g| + eps) exactly (eps = 1e-8); relative, so a flipped
+    // sign or a missing step fails.
+    CHECK(delta(i) == miqd::test::rel(-1e-4 * g / (std::abs(g) + 1e-8), 1e-6));
   }
   CHECK(checked > static_cast<int>(theta0.size()) / 2);
   CHECK(critic.updates() == 1);
