@@ -18,6 +18,7 @@
 #include <miqd/nn/adam.hpp>
 #include <miqd/rl/replay_buffer.hpp>
 
+#include "../support/approx.hpp"
 #include "../support/seed.hpp"
 
 using miqd::intrinsic::Mine;
@@ -230,7 +231,12 @@ TEST_CASE("Mine: after training, matched (s, u, fd) pairs earn more than mismatc
   CHECK(matched.mean() > 0.3f);
   CHECK(mismatched.mean() < 0.0f);
   CHECK(matched.mean() - mismatched.mean() > 0.8f);
-  CHECK(mine.estimate(batch, rng) == doctest::Approx(gaussian_mi(1, 0.8)).epsilon(0.25));
+  // The DV estimate on a held-out sample of 20000 (whose own noise is about 0.01 nats):
+  // over 40 seeds it landed at 0.986 +- 0.013 of the truth (worst 0.946), so 10 % relative
+  // is more than 4 of those sds and still rejects a biased estimator.
+  miqd::rl::Batch<float> held_out;
+  fill_batch(held_out, 20000, rng);
+  CHECK(mine.estimate(held_out, rng) == miqd::test::rel(gaussian_mi(1, 0.8), 0.1));
 
   SUBCASE("a single target column is used for every transition") {
     Eigen::MatrixXf one(1, 1), many = Eigen::MatrixXf::Constant(1, 4000, 0.7f);

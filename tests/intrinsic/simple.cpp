@@ -17,6 +17,7 @@
 #include <miqd/intrinsic/novelty.hpp>
 #include <miqd/rl/replay_buffer.hpp>
 
+#include "../support/approx.hpp"
 #include "../support/seed.hpp"
 
 using miqd::intrinsic::BdDistance;
@@ -182,7 +183,8 @@ TEST_CASE("Novelty: blocked k-nearest search equals sorting every distance") {
   const Eigen::MatrixXd ad = a.cast<double>();
   for (Eigen::Index i = 0; i < q.cols(); ++i) {
     const double expected = naive_novelty(ad, q.col(i).cast<double>(), 5);
-    CHECK(out(0, i) == doctest::Approx(expected).epsilon(1e-4));
+    // Relative: the values are about 1e-2, and float squared distances are good to ~1e-6.
+    CHECK(out(0, i) == miqd::test::rel(expected, 1e-5));
   }
 }
 

@@ -13,6 +13,7 @@
 #include <miqd/nn/polyak.hpp>
 #include <miqd/nn/sgd.hpp>
 
+#include "support/approx.hpp"
 #include "support/seed.hpp"
 
 using miqd::nn::Activation;
@@ -142,9 +143,13 @@ TEST_CASE("Initialisers: determinism, bounds and orthogonality") {
     const float bound = 1.0f / std::sqrt(static_cast<float>(sizes[l]));
     CHECK(a.weight(l).cwiseAbs().maxCoeff() <= bound);
     CHECK(a.bias(l).cwiseAbs().maxCoeff() <= bound);
-    // U(-a, a) has variance a^2/3; with >= 192 draws the sample variance is within 30%.
-    const double var = a.weight(l).cast<double>().squaredNorm() / static_cast<double>(a.weight(l).size());
-    CHECK(var == doctest::Approx(bound * bound / 3.0).epsilon(0.3));
+    // U(-a, a) has mean 0 and variance a^2 / 3; w^2 has variance a^4 / 5 - a^4 / 9, so the
+    // mean of n squares has a relative standard error of sqrt(0.8 / n) (6.5 % for the
+    // smallest layer, n = 192): 4 of them. (The bound above alone allows any variance
+    // up to a^2, e.g. weights all at +-a.)
+    const auto n = static_cast<double>(a.weight(l).size());
+    const double var = a.weight(l).cast<double>().squaredNorm() / n;
+    CHECK(var == miqd::test::rel(bound * bound / 3.0, 4.0 * std::sqrt(0.8 / n)));
   }
 
   miqd::nn::init_xavier_uniform(a, ra, 2.0);

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <vector>
 
+#include "support/approx.hpp"
 #include "support/seed.hpp"
 
 using miqd::variation::Gaussian;
@@ -50,10 +51,13 @@ TEST_CASE("IsoLine: mean and variance along and across the line match the parame
   const double var_along = ss_along / n - (s_along / n) * (s_along / n);
   const double var_across = ss_across / n - (s_across / n) * (s_across / n);
   const double var_far = ss_far / n - (s_far / n) * (s_far / n);
-  // Expected 1.01, 0.01, 0.01; the sample variance's relative sd is sqrt(2/n) ~ 0.7 %.
-  CHECK(var_along == doctest::Approx(iso * iso + line * line * 4.0).epsilon(0.04));
-  CHECK(var_across == doctest::Approx(iso * iso).epsilon(0.04));
-  CHECK(var_far == doctest::Approx(iso * iso).epsilon(0.04));
+  // Expected 1.01, 0.01, 0.01. Each projection is Gaussian, so its sample variance has a
+  // relative sd of sqrt(2 / n) (0.7 % here): 4 standard errors, relative, bound all three
+  // (an iso sigma of 0.1 is then pinned to about +-1.4 %).
+  const double tol = 4.0 * std::sqrt(2.0 / n);
+  CHECK(var_along == miqd::test::rel(iso * iso + line * line * 4.0, tol));
+  CHECK(var_across == miqd::test::rel(iso * iso, tol));
+  CHECK(var_far == miqd::test::rel(iso * iso, tol));
   CHECK(std::abs(s_along / n) < 4.0 * std::sqrt(1.01 / n));
   CHECK(std::abs(s_across / n) < 4.0 * std::sqrt(0.01 / n));
 }
@@ -94,6 +98,7 @@ TEST_CASE("Gaussian: child - x has mean 0 and standard deviation sigma") {
   }
   const double n = 1000.0 * reps;
   CHECK(std::abs(s / n) < 4.0 * 0.2 / std::sqrt(n));
-  CHECK(std::sqrt(ss / n) == doctest::Approx(0.2).epsilon(0.03));
+  // The sample sd of n normal draws has a standard error of sigma / sqrt(2 n): 4 of them.
+  CHECK(std::abs(std::sqrt(ss / n) - 0.2) < 4.0 * 0.2 / std::sqrt(2.0 * n));
   CHECK_THROWS_AS(Gaussian({.sigma = -0.1}), miqd::ConfigError);
 }

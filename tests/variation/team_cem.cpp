@@ -9,6 +9,7 @@
 #include <sstream>
 #include <vector>
 
+#include "support/approx.hpp"
 #include "support/seed.hpp"
 
 using miqd::variation::CemVarianceCentre;
@@ -60,9 +61,12 @@ TEST_CASE("TeamCem: ask samples N(mean, variance) and is deterministic") {
     m1 += s[2 * i + 1];
     v0 += (s[2 * i] - 1.0) * (s[2 * i] - 1.0);
   }
-  CHECK(m0 / 20000 == doctest::Approx(1.0).epsilon(0.02));
-  CHECK(m1 / 20000 == doctest::Approx(-2.0).epsilon(0.01));
-  CHECK(v0 / 20000 == doctest::Approx(0.25).epsilon(0.04));
+  // 4 standard errors of n = 20000 draws of N(., 0.25): sd / sqrt(n) for a mean, and a
+  // relative sqrt(2 / n) for a second moment about the true mean.
+  const double n = 20000;
+  CHECK(std::abs(m0 / n - 1.0) < 4.0 * 0.5 / std::sqrt(n));
+  CHECK(std::abs(m1 / n + 2.0) < 4.0 * 0.5 / std::sqrt(n));
+  CHECK(v0 / n == miqd::test::rel(0.25, 4.0 * std::sqrt(2.0 / n)));
   miqd::Rng a(5), b(5);
   CHECK(cem.ask(a, 3) == cem.ask(b, 3));
   std::vector<float> odd(3);
