@@ -26,6 +26,24 @@ CoopPointParams deterministic_start() {
 
 std::vector<float> to_vector(std::span<const float> s) { return {s.begin(), s.end()}; }
 
+// The constant optimal team of the start `rng` gives: the optimal actions depend on the
+// reset state, so a copy of the stream resets `env` first (which leaves optimal_return()
+// for that start).
+miqd::test::ConstantPolicy optimal_team(CoopPoint& env, const miqd::Rng& rng) {
+  miqd::Rng probe = rng;
+  env.reset(probe);
+  const std::size_t steps = env.params().episode_length;
+  miqd::test::ConstantPolicy team;
+  team.actions.resize(env.num_agents());
+  for (std::size_t a = 0; a < env.num_agents(); ++a) {
+    for (std::size_t j = 0; j < env.action_size(a); ++j) {
+      team.actions[a].push_back(
+          static_cast<float>(env.optimal_action(a * env.action_size(a) + j, steps)));
+    }
+  }
+  return team;
+}
+
 }  // namespace
 
 TEST_CASE("CoopPoint: sizes follow agents and dimensions") {
@@ -234,14 +252,7 @@ TEST_CASE("CoopPoint: the hand-coded optimal team reaches the closed-form optimu
     CoopPoint env(p);
     for (std::uint64_t s = 0; s < 5; ++s) {
       miqd::Rng rng(miqd::test::seed(), s);
-      // The optimal actions depend on the reset state: reset a copy of the stream first.
-      miqd::Rng probe = rng;
-      env.reset(probe);
-      miqd::test::ConstantPolicy team;
-      team.actions = {{static_cast<float>(env.optimal_action(0, p.episode_length)),
-                       static_cast<float>(env.optimal_action(1, p.episode_length))},
-                      {static_cast<float>(env.optimal_action(2, p.episode_length)),
-                       static_cast<float>(env.optimal_action(3, p.episode_length))}};
+      miqd::test::ConstantPolicy team = optimal_team(env, rng);
       const double best = env.optimal_return(p.episode_length);
       const auto result = miqd::env::evaluate(team, env, rng);
       REQUIRE(result.valid);
@@ -262,15 +273,31 @@ TEST_CASE("CoopPoint: the hand-coded optimal team reaches the closed-form optimu
           CHECK(other.fitness < best - 1e-7);
         }
       }
-      for (std::uint64_t trial = 0; trial < 20; ++trial) {
-        miqd::Rng r2(miqd::test::seed(), s);
-        miqd::Rng noise = r2.split(trial + 1);
-        const auto noisy = miqd::env::evaluate(team, env, r2, {.action_noise = 0.05});
-        CHECK(noisy.fitness <= best + 1e-9);
+      // Noisy optima: each trial is its own episode (own reset, own action noise), compared
+      // with the optimum of its own start. No episode may beat it, and the noise must cost
+      // return on average: the mean shortfall over the trials is more than 4 of its
+      // standard errors above 0 (so neither a noise-free rollout, shortfall 0, nor one
+      // episode repeated, standard error 0 but checked below, passes).
+      constexpr int trials = 20;
+      double sum = 0, sum_sq = 0;
+      for (std::uint64_t trial = 0; trial < trials; ++trial) {
+        miqd::Rng r2 = rng.split(trial + 1);
+        miqd::test::ConstantPolicy optimum = optimal_team(env, r2);
+        const double trial_best = env.optimal_return(p.episode_length);
+        const auto noisy = miqd::env::evaluate(optimum, env, r2, {.action_noise = 0.05});
+        CHECK(noisy.fitness <= trial_best + 1e-9);
+        const double shortfall = trial_best - noisy.fitness;
+        sum += shortfall;
+        sum_sq += shortfall * shortfall;
+        miqd::Rng noise = rng.split(trials + trial + 1);
         auto linear = miqd::test::LinearPolicy::random({5, 5}, {2, 2}, noise, 2.0);
         miqd::Rng r3(miqd::test::seed(), s);
         CHECK(miqd::env::evaluate(linear, env, r3).fitness <= best + 1e-9);
       }
+      const double mean = sum / trials;
+      const double sd = std::sqrt((sum_sq - trials * mean * mean) / (trials - 1));
+      CHECK(sd > 0);
+      CHECK(mean > 4.0 * sd / std::sqrt(trials));
     }
   }
 }
