@@ -299,7 +299,10 @@ struct Bandit {
   }
 };
 
-void fill_bandit_buffer(rl::ReplayBuffer<float>& buffer, int episodes, miqd::Rng& rng) {
+// With first_state_reward, the stored reward of each step is its first state coordinate
+// instead of the bandit's reward (the same episodes otherwise, for the same rng).
+void fill_bandit_buffer(rl::ReplayBuffer<float>& buffer, int episodes, miqd::Rng& rng,
+                        bool first_state_reward = false) {
   for (int e = 0; e < episodes; ++e) {
     MatrixX<float> states = random_matrix<float>(2, Bandit::kSteps + 1, rng);
     const MatrixX<float> s = states.leftCols(Bandit::kSteps);
@@ -307,6 +310,7 @@ void fill_bandit_buffer(rl::ReplayBuffer<float>& buffer, int episodes, miqd::Rng
     const MatrixX<float> u = random_matrix<float>(2, Bandit::kSteps, rng);
     MatrixX<float> r(1, Bandit::kSteps);
     for (Eigen::Index t = 0; t < Bandit::kSteps; ++t) r(0, t) = Bandit::reward(s, u, t);
+    if (first_state_reward) r = s.row(0);
     buffer.add_episode(s, Bandit::observe(s), u, r, s1, Bandit::observe(s1),
                        MatrixX<float>::Zero(1, Bandit::kSteps), MatrixX<float>(0, Bandit::kSteps),
                        MatrixX<float>(), VectorX<float>());
@@ -320,6 +324,20 @@ double bandit_mean_reward(rl::GreedyTeamActor<float>& team, miqd::Rng& rng) {
   double sum = 0;
   for (Eigen::Index i = 0; i < 1000; ++i) sum += Bandit::reward(s, u, i);
   return sum / 1000;
+}
+
+// Bit-for-bit equality of two learners' critics and greedy actors (targets included).
+bool same_learners(const rl::Matd3<float>& a, const rl::Matd3<float>& b) {
+  auto same = [](std::span<const float> x, std::span<const float> y) {
+    return std::equal(x.begin(), x.end(), y.begin(), y.end());
+  };
+  bool equal = same(a.actor().parameters(), b.actor().parameters()) &&
+               same(a.actor().target_parameters(), b.actor().target_parameters());
+  for (std::size_t j = 0; j < 2; ++j) {
+    equal = equal && a.critic().head(j).parameters() == b.critic().head(j).parameters() &&
+            a.critic().target_head(j).parameters() == b.critic().target_head(j).parameters();
+  }
+  return equal;
 }
 
 }  // namespace
@@ -375,15 +393,7 @@ TEST_CASE("Matd3: save and load resume training exactly") {
   miqd::Rng ra(5), rb(5);
   a.train(buffer, 5, ra);
   b.train(buffer, 5, rb);
-  auto same = [](std::span<const float> x, std::span<const float> y) {
-    return std::equal(x.begin(), x.end(), y.begin(), y.end());
-  };
-  CHECK(same(a.actor().parameters(), b.actor().parameters()));
-  CHECK(same(a.actor().target_parameters(), b.actor().target_parameters()));
-  for (std::size_t j = 0; j < 2; ++j) {
-    CHECK(a.critic().head(j).parameters() == b.critic().head(j).parameters());
-    CHECK(a.critic().target_head(j).parameters() == b.critic().target_head(j).parameters());
-  }
+  CHECK(same_learners(a, b));
   for (std::size_t cut : {std::size_t{3}, bytes.size() / 3, bytes.size() - 2}) {
     std::istringstream t(bytes.substr(0, cut));
     rl::Matd3<float> c(2, layouts, p, other);
@@ -394,4 +404,44 @@ TEST_CASE("Matd3: save and load resume training exactly") {
   rl::Matd3<float> d(2, layouts, wider, other);
   std::istringstream again(bytes);
   CHECK_THROWS_AS(d.load(again), miqd::DimensionError);
+}
+
+TEST_CASE("Matd3::train with a reward relabelling learns as from the relabelled buffer") {
+  // QD-PG's diversity critic sees its batches through relabel(batch, rewards). Relabelling
+  // r := s_0 must give, bit for bit, the learner trained on a buffer storing r = s_0 (same
+  // initial weights, same sampling stream), and not the one trained on the stored rewards.
+  miqd::Rng fill(41);
+  miqd::Rng fill_again = fill;
+  const rl::ReplayBufferLayout buffer_layout{.state_size = 2, .observation_size = 4,
+                                             .action_size = 2};
+  rl::ReplayBuffer<float> original(buffer_layout), relabelled(buffer_layout);
+  fill_bandit_buffer(original, 30, fill);
+  fill_bandit_buffer(relabelled, 30, fill_again, true);
+  const auto layouts = miqd::nn::TeamLayout::actors({2, 2}, {1, 1}, {8});
+  rl::Matd3Params p;
+  p.critic.hidden_sizes = {16};
+  p.batch_size = 16;
+  const miqd::Rng init(42);
+  auto learner = [&] {
+    miqd::Rng r = init;
+    return rl::Matd3<float>(2, layouts, p, r);
+  };
+  rl::Matd3<float> by_relabel = learner(), by_buffer = learner(), by_reward = learner();
+  REQUIRE(same_learners(by_relabel, by_buffer));
+  miqd::Rng r1(43), r2(43), r3(43);
+  std::size_t calls = 0;
+  const auto relabel_stats =
+      by_relabel.train(original, 10, r1, [&](const rl::Batch<float>& batch, MatrixX<float>& r) {
+        ++calls;
+        r = batch.states.row(0);
+      });
+  const auto buffer_stats = by_buffer.train(relabelled, 10, r2);
+  by_reward.train(original, 10, r3);
+  CHECK(calls == 10);  // once per critic step
+  CHECK(relabel_stats.actor_steps == 5);
+  CHECK(same_learners(by_relabel, by_buffer));
+  CHECK(relabel_stats.critic_loss == buffer_stats.critic_loss);
+  CHECK(relabel_stats.actor_q == buffer_stats.actor_q);
+  CHECK_FALSE(same_learners(by_relabel, by_reward));
+  CHECK(by_relabel.critic().head(0).parameters() != by_reward.critic().head(0).parameters());
 }
