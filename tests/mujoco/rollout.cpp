@@ -43,27 +43,8 @@ void operator delete[](void* p, std::size_t) noexcept { ::operator delete(p); }
 using miqd::env::mujoco::make_task;
 using miqd::env::mujoco::MaMuJoCo;
 
-namespace {
-
-struct Team {
-  miqd::nn::TeamLayout layout;
-  std::vector<float> params;
-};
-
-Team random_team(const MaMuJoCo& env, std::uint64_t seed) {
-  std::vector<std::size_t> obs, act;
-  for (std::size_t i = 0; i < env.num_agents(); ++i) {
-    obs.push_back(env.observation_size(i));
-    act.push_back(env.action_size(i));
-  }
-  Team t{miqd::nn::TeamLayout::actors(obs, act, {16}), {}};
-  t.params.resize(t.layout.num_parameters());
-  miqd::Rng rng(seed);
-  miqd::nn::init_team_uniform_fan_in(t.layout, std::span<float>(t.params), rng);
-  return t;
-}
-
-}  // namespace
+using miqd::test::random_team;
+using miqd::test::Team;
 
 TEST_CASE("env::evaluate on MaMuJoCo: return and feet-contact descriptor match a manual loop") {
   for (const char* name : {"halfcheetah-2x3", "walker2d-2x3", "ant-4x2"}) {

@@ -1,4 +1,5 @@
-// Helpers shared by the MaMuJoCo tests: zero/constant actions and direct reads of mjData.
+// Helpers shared by the MaMuJoCo tests: zero/constant actions, direct reads of mjData and
+// random teams.
 #pragma once
 
 #include <mujoco/mujoco.h>
@@ -6,9 +7,13 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
+#include <span>
 #include <vector>
 
+#include <miqd/core/rng.hpp>
 #include <miqd/env/mujoco/mamujoco.hpp>
+#include <miqd/nn/team.hpp>
 
 namespace miqd::test {
 
@@ -42,6 +47,25 @@ inline double lowest_point(const mjModel* m, const mjData& d, int g) {
     return z - half * std::abs(axis_z) - r;
   }
   return z - r;
+}
+
+// A team of actors (one hidden layer of 16) for a task, with weights drawn from `seed`.
+struct Team {
+  nn::TeamLayout layout;
+  std::vector<float> params;
+};
+
+inline Team random_team(const env::mujoco::MaMuJoCo& env, std::uint64_t seed) {
+  std::vector<std::size_t> obs, act;
+  for (std::size_t i = 0; i < env.num_agents(); ++i) {
+    obs.push_back(env.observation_size(i));
+    act.push_back(env.action_size(i));
+  }
+  Team t{nn::TeamLayout::actors(obs, act, {16}), {}};
+  t.params.resize(t.layout.num_parameters());
+  Rng rng(seed);
+  nn::init_team_uniform_fan_in(t.layout, std::span<float>(t.params), rng);
+  return t;
 }
 
 }  // namespace miqd::test

@@ -5,6 +5,7 @@
 // Approx(1e-4).epsilon(0.02) accepts anything in (-0.02, 0.02), a flipped sign included.
 // rel() sets the scale to 0, which leaves |a - x| < r * max(|a|, |x|): a relative tolerance
 // whatever the magnitude, that fails for a sign flip (for r < 1) and for a zero result.
+// Not for an expected value of exactly 0: nothing, 0 included, is then within the tolerance.
 #pragma once
 
 #include <doctest/doctest.h>
