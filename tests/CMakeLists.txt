@@ -27,7 +27,13 @@ foreach(family IN LISTS miqd_test_families)
   endif()
   add_executable(test_${family} ${sources})
   target_link_libraries(test_${family} PRIVATE miqd_test_main)
-  if(family STREQUAL "mujoco" OR family STREQUAL "algorithm")
+  # The allocation tests replace the global operator new and delete to count calls. That
+  # replacement lives in this one executable, so that every other one keeps the sanitizers'
+  # new/delete checks; its MuJoCo tests are compiled when miqd has MuJoCo.
+  if(family STREQUAL "allocations")
+    target_sources(test_${family} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support/counting_allocator.cpp)
+  endif()
+  if(family STREQUAL "mujoco" OR family STREQUAL "algorithm" OR family STREQUAL "allocations")
     if(MIQD_WITH_MUJOCO)
       target_link_libraries(test_${family} PRIVATE miqd::mujoco)
     endif()

@@ -1,10 +1,7 @@
-// MaMuJoCo under the library's rollout (env::evaluate) with a team of actors, and the
-// allocation-free step loop.
+// MaMuJoCo under the library's rollout (env::evaluate) with a team of actors. (That step
+// and reset allocate nothing is checked in tests/allocations/.)
 #include <doctest/doctest.h>
 
-#include <atomic>
-#include <cstdlib>
-#include <new>
 #include <span>
 #include <vector>
 
@@ -14,31 +11,6 @@
 
 #include "support.hpp"
 #include "support/seed.hpp"
-
-namespace {
-std::atomic<std::size_t> g_allocations{0};
-}  // namespace
-
-// Counting replacements of the global allocation functions: the only way to see heap
-// allocations made inside the library. (MuJoCo allocates its mjData with malloc, once, at
-// construction.) GCC mistakes free() in the replaced delete for a mismatch once inlined.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-#endif
-void* operator new(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size) { return ::operator new(size); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { ::operator delete(p); }
-void operator delete(void* p, std::size_t) noexcept { ::operator delete(p); }
-void operator delete[](void* p, std::size_t) noexcept { ::operator delete(p); }
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic pop
-#endif
 
 using miqd::env::mujoco::make_task;
 using miqd::env::mujoco::MaMuJoCo;
@@ -87,26 +59,5 @@ TEST_CASE("env::evaluate on MaMuJoCo: return and feet-contact descriptor match a
       CHECK(result.descriptor[f] ==
             doctest::Approx(contact[f] / static_cast<double>(steps)).epsilon(1e-6));
     }
-  }
-}
-
-TEST_CASE("MaMuJoCo::step and reset allocate nothing") {
-  for (auto name : miqd::env::mujoco::task_names()) {
-    CAPTURE(std::string(name));
-    MaMuJoCo env = make_task(name);
-    miqd::Rng rng(miqd::test::seed());
-    std::vector<float> u(miqd::test::total_actions(env));
-    env.reset(rng);  // warm up
-    const std::size_t before = g_allocations.load();
-    for (int episode = 0; episode < 2; ++episode) {
-      env.reset(rng);
-      for (int s = 0; s < 30; ++s) {
-        for (auto& x : u) x = static_cast<float>(rng.uniform(-1.0, 1.0));
-        const auto r = env.step(u);
-        REQUIRE(r.valid);
-        if (r.terminated) break;
-      }
-    }
-    CHECK(g_allocations.load() - before == 0);
   }
 }
