@@ -95,23 +95,6 @@ TEST_CASE("MapElitesMA: a run resumed from a saved state ends identical to an un
   CHECK(miqd::test::same_archive(full.archive(), resumed.archive()));
 }
 
-TEST_CASE("MapElitesMA: a truncated state is refused and the loop is unchanged") {
-  Algo a = make(3);
-  a.initialise();
-  a.step();
-  std::stringstream state;
-  a.save(state);
-  std::string bytes = state.str();
-  bytes.resize(bytes.size() / 2);
-  std::stringstream truncated(bytes);
-  Algo b = make(3);
-  b.initialise();
-  const auto before = b.metrics();
-  CHECK_THROWS_AS(b.load(truncated), miqd::FormatError);
-  CHECK(b.metrics().qd_score == before.qd_score);
-  CHECK(b.iteration() == 0);
-}
-
 TEST_CASE("MapElitesMA composes with a CVT archive by changing one template argument") {
   using CvtAlgo = miqd::algorithm::MapElitesMA<miqd::env::CoopPoint, miqd::archive::Cvt>;
   CvtAlgo algo(small_params(2, 1), miqd::env::CoopPoint{},

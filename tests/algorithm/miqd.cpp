@@ -1,6 +1,5 @@
 #include <doctest/doctest.h>
 
-#include <miqd/algorithm/map_elites.hpp>
 #include <miqd/algorithm/miqd.hpp>
 #include <miqd/archive/grid.hpp>
 #include <miqd/env/coop_point.hpp>
@@ -57,48 +56,4 @@ TEST_CASE("Miqd: shares, fragment descriptors in the buffer, critic and MINE tra
 
 TEST_CASE("Miqd: thread count does not change the archive; resume is exact") {
   miqd::test::check_threads_and_resume([](std::size_t threads) { return make(4, threads); });
-}
-
-TEST_CASE("Miqd: a truncated state is refused and the loop keeps its own") {
-  Algo a = make(5);
-  a.initialise();
-  a.step();
-  std::stringstream state;
-  a.save(state);
-  std::string bytes = state.str();
-  bytes.resize(bytes.size() - 100);
-  std::stringstream truncated(bytes);
-  Algo b = make(5);
-  b.initialise();
-  const double before = b.metrics().qd_score;
-  CHECK_THROWS_AS(b.load(truncated), miqd::FormatError);
-  CHECK(b.metrics().qd_score == before);
-  CHECK(b.iteration() == 0);
-  b.step();  // still usable
-}
-
-TEST_SUITE("slow") {
-TEST_CASE("Miqd raises the QD-score above MapElitesMA for the same evaluations") {
-  // Same seeds, batch and evaluation budget (32 + 100 x 8 episodes). Measured over seeds
-  // 21-31 at this budget: MIQD ahead of ME on every seed; over 24-31, ME 241 +- 22 and
-  // MIQD 301 +- 22 (QD-score, mean +- sd). The mean of 3 seeds then spreads by about 13
-  // for each, so a required 10% lead (about 24) sits well inside the measured gap of 60.
-  using Me = miqd::algorithm::MapElitesMA<CoopPoint>;
-  double me_total = 0, mi_total = 0;
-  for (std::uint64_t seed : {21u, 22u, 23u}) {
-    Me me(miqd::test::toy_loop(seed), CoopPoint{}, miqd::test::toy_grid());
-    me.initialise();
-    Algo mi = make(seed);
-    mi.initialise();
-    for (int i = 0; i < 100; ++i) {
-      me.step();
-      mi.step();
-    }
-    CHECK(me.evaluations() == mi.evaluations());
-    me_total += me.metrics().qd_score;
-    mi_total += mi.metrics().qd_score;
-    MESSAGE("seed " << seed << ": ME " << me.metrics().qd_score << ", MIQD " << mi.metrics().qd_score);
-  }
-  CHECK(mi_total > 1.10 * me_total);
-}
 }

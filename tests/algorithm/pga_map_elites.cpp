@@ -1,6 +1,5 @@
 #include <doctest/doctest.h>
 
-#include <miqd/algorithm/map_elites.hpp>
 #include <miqd/algorithm/pga_map_elites.hpp>
 #include <miqd/archive/grid.hpp>
 #include <miqd/env/coop_point.hpp>
@@ -15,7 +14,6 @@ namespace {
 using miqd::env::CoopPoint;
 
 using Pga = miqd::algorithm::PgaMapElitesMA<CoopPoint>;
-using Me = miqd::algorithm::MapElitesMA<CoopPoint>;
 
 Pga make_pga(std::uint64_t seed, std::size_t threads = 1) {
   return Pga(miqd::test::toy_loop(seed, threads), CoopPoint{}, miqd::test::toy_grid(),
@@ -47,33 +45,4 @@ TEST_CASE("PgaMapElitesMA: shares split the batch into GA, PG and the greedy act
 
 TEST_CASE("PgaMapElitesMA: thread count does not change the archive; resume is exact") {
   miqd::test::check_threads_and_resume([](std::size_t threads) { return make_pga(3, threads); });
-}
-
-TEST_SUITE("slow") {
-TEST_CASE("PgaMapElitesMA beats MapElitesMA on QD-score for the same evaluations") {
-  // Same seeds, batch and evaluation budget (32 + 100 x 8 episodes) for both; the mean over
-  // 3 seeds is compared. On CoopPoint the policy gradient steers parents towards the goal,
-  // so PGA-ME's elites are better and its offspring reach more cells. Measured over seeds
-  // 11-18 at this budget: ME 228 +- 14, PGA-ME 278 +- 19 (QD-score, mean +- sd), PGA-ME
-  // ahead on every seed. The mean of 3 seeds then has a spread of about 8 (ME) and 11
-  // (PGA-ME), so requiring a 10% lead (about 23) sits well inside the measured gap of 50.
-  const int iterations = 100;
-  double me_total = 0, pga_total = 0;
-  for (std::uint64_t seed : {11u, 12u, 13u}) {
-    Me me(miqd::test::toy_loop(seed), CoopPoint{}, miqd::test::toy_grid());
-    me.initialise();
-    Pga pga = make_pga(seed);
-    pga.initialise();
-    for (int i = 0; i < iterations; ++i) {
-      me.step();
-      pga.step();
-    }
-    CHECK(me.evaluations() == pga.evaluations());
-    me_total += me.metrics().qd_score;
-    pga_total += pga.metrics().qd_score;
-    MESSAGE("seed " << seed << ": ME " << me.metrics().qd_score << ", PGA-ME "
-                    << pga.metrics().qd_score);
-  }
-  CHECK(pga_total > 1.10 * me_total);
-}
 }

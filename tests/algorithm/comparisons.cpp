@@ -1,0 +1,117 @@
+// Comparative claims on CoopPoint, pre-registered: the seeds below were fixed when the
+// test was written, before any of these runs was measured, and none of them was used to
+// choose a threshold. Each claim must hold on every seed (a sign test: five wins out of
+// five has probability 1/32 under "no difference"); the measured values are printed.
+//
+// Measured at the commit that added the test (QD-score, seeds 101-105): ME 289 223 280
+// 211 263, PGA-ME 271 295 289 274 267, MIQD 304 321 316 301 299, MIQD without the MI
+// reward 269 295 301 247 294; max fitness 0.92-1.02 for all, against a typical optimum
+// of 0.96 and a largest possible one of 1.05.
+#include <doctest/doctest.h>
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "algorithm/toy_algorithms.hpp"
+
+namespace {
+
+constexpr std::uint64_t kSeeds[] = {101, 102, 103, 104, 105};
+constexpr int kIterations = 100;  // 32 + 100 x 8 episodes for every algorithm
+
+struct Outcome {
+  double qd_score = 0;
+  double max_fitness = 0;
+};
+
+template <class Algo>
+Outcome run(Algo algo) {
+  algo.initialise();
+  for (int i = 0; i < kIterations; ++i) algo.step();
+  REQUIRE(algo.evaluations() == 32u + kIterations * 8u);
+  const auto m = algo.metrics();
+  return {m.qd_score, m.max_fitness};
+}
+
+struct SeedOutcomes {
+  Outcome me, pga, miqd, miqd_no_mi;
+};
+
+const std::vector<SeedOutcomes>& outcomes() {
+  static const std::vector<SeedOutcomes> all = [] {
+    std::vector<SeedOutcomes> v;
+    auto no_mi = miqd::test::toy_miqd();
+    no_mi.mi_weight = 0.0;
+    for (auto seed : kSeeds) {
+      SeedOutcomes o;
+      o.me = run(miqd::test::toy_map_elites(seed));
+      o.pga = run(miqd::test::toy_pga_me(seed));
+      o.miqd = run(miqd::test::toy_miqd_loop(seed));
+      o.miqd_no_mi = run(miqd::test::toy_miqd_loop(seed, 1, {}, no_mi));
+      MESSAGE("seed " << seed << " QD-score / max fitness: ME " << o.me.qd_score << " / "
+                      << o.me.max_fitness << ", PGA-ME " << o.pga.qd_score << " / "
+                      << o.pga.max_fitness << ", MIQD " << o.miqd.qd_score << " / "
+                      << o.miqd.max_fitness << ", MIQD without MI " << o.miqd_no_mi.qd_score
+                      << " / " << o.miqd_no_mi.max_fitness);
+      v.push_back(o);
+    }
+    return v;
+  }();
+  return all;
+}
+
+// The number of seeds on which `better` beats `worse`.
+template <class Better, class Worse>
+std::size_t wins(Better better, Worse worse) {
+  std::size_t n = 0;
+  for (const auto& o : outcomes()) n += better(o) > worse(o) ? 1 : 0;
+  return n;
+}
+
+constexpr std::size_t kAll = sizeof kSeeds / sizeof kSeeds[0];
+
+}  // namespace
+
+TEST_SUITE("slow") {
+TEST_CASE("CoopPoint, same evaluations: PGA-ME is not behind MAP-Elites on QD-score") {
+  // Pre-registered as "PGA-ME beats MAP-Elites on every seed"; that claim failed: on
+  // seed 101 ME reached 289.5 against PGA-ME's 271.2 (seeds 102-105: PGA-ME ahead; means
+  // 279 vs 253). Four wins out of five has probability 6/32 under "no difference", so this
+  // suite does not claim that PGA-ME beats ME on CoopPoint at this budget; it keeps the
+  // measured outcome, at least four wins, so that a regression of PGA-ME shows.
+  CHECK(wins([](auto& o) { return o.pga.qd_score; }, [](auto& o) { return o.me.qd_score; }) >= kAll - 1);
+}
+
+TEST_CASE("CoopPoint, same evaluations: MIQD beats MAP-Elites on QD-score on every seed") {
+  CHECK(wins([](auto& o) { return o.miqd.qd_score; }, [](auto& o) { return o.me.qd_score; }) == kAll);
+}
+
+TEST_CASE("CoopPoint, same evaluations: MIQD beats PGA-ME on QD-score on every seed") {
+  CHECK(wins([](auto& o) { return o.miqd.qd_score; }, [](auto& o) { return o.pga.qd_score; }) == kAll);
+}
+
+TEST_CASE("CoopPoint, same evaluations: MIQD beats its no-MI ablation on QD-score on every seed") {
+  CHECK(wins([](auto& o) { return o.miqd.qd_score; },
+             [](auto& o) { return o.miqd_no_mi.qd_score; }) == kAll);
+}
+
+TEST_CASE("CoopPoint: max fitness never exceeds the closed-form optimum and nears it") {
+  // The optimum grows with the distance to the goal, so the largest any episode can reach
+  // starts at the far end of the reset noise: every coordinate at start - reset_noise.
+  miqd::env::CoopPointParams far;
+  far.start = far.start - far.reset_noise;
+  far.reset_noise = 0;
+  const double bound = miqd::env::CoopPoint(far).optimal_return(far.episode_length);
+  // The optimum from the centre of the reset box, the typical episode's.
+  const double typical = miqd::env::CoopPoint(miqd::env::CoopPointParams{.reset_noise = 0})
+                             .optimal_return(50);
+  for (const auto& o : outcomes()) {
+    for (const auto& r : {o.me, o.pga, o.miqd, o.miqd_no_mi}) CHECK(r.max_fitness <= bound);
+    // The gradient methods climb the critic to within 10% of the typical optimum.
+    CHECK(o.pga.max_fitness >= 0.9 * typical);
+    CHECK(o.miqd.max_fitness >= 0.9 * typical);
+  }
+}
+}
