@@ -15,12 +15,6 @@
 #include <string>
 #include <vector>
 
-#include <miqd/algorithm/map_elites.hpp>
-#include <miqd/algorithm/miqd.hpp>
-#include <miqd/algorithm/pga_map_elites.hpp>
-#include <miqd/algorithm/qd_pg.hpp>
-#include <miqd/archive/cvt.hpp>
-#include <miqd/archive/grid.hpp>
 #include <miqd/env/coop_point.hpp>
 #include <miqd/io/checkpoint.hpp>
 #include <miqd/io/progress.hpp>
@@ -28,6 +22,7 @@
 #include <miqd/env/mujoco/mamujoco.hpp>
 #endif
 
+#include "run/algorithms.hpp"
 #include "run/config.hpp"
 #include "run/output.hpp"
 
@@ -37,7 +32,7 @@ namespace fs = std::filesystem;
 using run::Config;
 using run::UsageError;
 
-const std::vector<std::string> kAlgorithms = {"map-elites", "pga-me", "qd-pg", "miqd"};
+const std::vector<std::string>& kAlgorithms = run::algorithm_names();
 constexpr const char* kCheapTask = "coop-point";
 
 std::vector<std::string> task_list() {
@@ -229,36 +224,11 @@ int run_task(const Config& cfg, Env env, const std::vector<std::string>& axis_na
   params.fitness_offset = fitness_offset(cfg);
   params.rollout.episode_length = cfg.episode_length;
 
-  // One instantiation per (algorithm, archive) pair; each algorithm is an alias over QdLoop.
-  auto go = [&]<class Archive>(Archive archive, const std::vector<int>& bins) -> int {
-    if (cfg.algo == "pga-me") {
-      miqd::algorithm::PgaMapElitesMA<Env, Archive> algo(params, std::move(env), std::move(archive),
-                                                         miqd::algorithm::pga_me_emitters());
-      return drive(algo, cfg, bins, axis_names);
-    }
-    if (cfg.algo == "qd-pg") {
-      miqd::algorithm::QdPgMA<Env, Archive> algo(params, std::move(env), std::move(archive),
-                                                 miqd::algorithm::qd_pg_emitters());
-      return drive(algo, cfg, bins, axis_names);
-    }
-    if (cfg.algo == "miqd") {
-      miqd::algorithm::Miqd<Env, Archive> algo(params, std::move(env), std::move(archive),
-                                               miqd::algorithm::miqd_emitters());
-      return drive(algo, cfg, bins, axis_names);
-    }
-    miqd::algorithm::MapElitesMA<Env, Archive> algo(params, std::move(env), std::move(archive));
-    return drive(algo, cfg, bins, axis_names);
-  };
-  if (shape.cvt) {
-    // Pictures of a CVT archive: its elites binned on 32 bins per dimension (2-D), 8 (4-D).
-    std::vector<int> bins(dims, dims <= 2 ? 32 : 8);
-    return go(miqd::archive::Cvt({.num_cells = shape.cells[0], .dims = dims,
-                                  .num_samples = std::max<std::size_t>(50000, 20 * shape.cells[0]),
-                                  .seed = cfg.seed}, 1),
-              bins);
-  }
-  std::vector<int> bins(shape.cells.begin(), shape.cells.end());
-  return go(miqd::archive::Grid({.cells_per_dim = shape.cells}, 1), bins);
+  return run::with_archive(shape, dims, cfg.seed, [&](auto archive, const std::vector<int>& bins) {
+    return run::with_algorithm(cfg.algo, params, std::move(env), std::move(archive),
+                               run::EmitterSettings{},
+                               [&](auto& algo) { return drive(algo, cfg, bins, axis_names); });
+  });
 }
 
 }  // namespace

@@ -14,6 +14,8 @@
 
 #ifdef MIQD_EXAMPLES_HAVE_JSON
 #include <nlohmann/json.hpp>
+
+#include "run/algorithms.hpp"
 #endif
 
 namespace run {
@@ -125,12 +127,6 @@ inline std::string to_json(const Config& c) {
     << "\n}\n";
   return o.str();
 }
-
-/// Parsed archive shape.
-struct ArchiveShape {
-  bool cvt = false;
-  std::vector<std::size_t> cells;  ///< grid: cells per dimension; cvt: {number of cells}
-};
 
 inline ArchiveShape parse_archive(const std::string& s, std::size_t descriptor_dims) {
   ArchiveShape a;

@@ -1,0 +1,89 @@
+// The algorithms and archives miqd-run offers, built in one place: by the program, and by
+// the test suite, which runs every combination for two iterations.
+#pragma once
+
+#include <algorithm>
+#include <cstddef>
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <miqd/algorithm/map_elites.hpp>
+#include <miqd/algorithm/miqd.hpp>
+#include <miqd/algorithm/pga_map_elites.hpp>
+#include <miqd/algorithm/qd_pg.hpp>
+#include <miqd/archive/cvt.hpp>
+#include <miqd/archive/grid.hpp>
+
+namespace run {
+
+/// The algorithm names miqd-run accepts, in the order --list shows them.
+inline const std::vector<std::string>& algorithm_names() {
+  static const std::vector<std::string> names = {"map-elites", "pga-me", "qd-pg", "miqd"};
+  return names;
+}
+
+/// Emitter hyper-parameters of the gradient algorithms; the library's defaults unless set.
+struct EmitterSettings {
+  miqd::algorithm::PgEmitterParams pg{};      ///< PGA-ME's PG emitter and both QD-PG emitters
+  miqd::algorithm::MiqdEmitterParams miqd{};  ///< MIQD's gradient emitter
+  miqd::algorithm::CemEmitterParams cem{};    ///< MIQD's team CEM
+};
+
+/// An archive as the --archive flag describes it.
+struct ArchiveShape {
+  bool cvt = false;
+  std::vector<std::size_t> cells;  ///< grid: cells per dimension; cvt: {number of cells}
+};
+
+/**
+ * Builds the algorithm `name` over `env` and `archive` and returns `use(algo)`: one
+ * instantiation of the generic loop per (algorithm, environment, archive) type.
+ */
+template <class Env, class Archive, class Use>
+int with_algorithm(const std::string& name, const miqd::algorithm::LoopParams& params, Env env,
+                   Archive archive, const EmitterSettings& settings, Use&& use) {
+  namespace alg = miqd::algorithm;
+  if (name == "map-elites") {
+    alg::MapElitesMA<Env, Archive> algo(params, std::move(env), std::move(archive));
+    return use(algo);
+  }
+  if (name == "pga-me") {
+    alg::PgaMapElitesMA<Env, Archive> algo(params, std::move(env), std::move(archive),
+                                           alg::pga_me_emitters(settings.pg));
+    return use(algo);
+  }
+  if (name == "qd-pg") {
+    alg::QdPgMA<Env, Archive> algo(params, std::move(env), std::move(archive),
+                                   alg::qd_pg_emitters(settings.pg, settings.pg));
+    return use(algo);
+  }
+  if (name == "miqd") {
+    alg::Miqd<Env, Archive> algo(params, std::move(env), std::move(archive),
+                                 alg::miqd_emitters(settings.miqd, settings.cem));
+    return use(algo);
+  }
+  throw std::invalid_argument("run::with_algorithm: unknown algorithm '" + name + "'");
+}
+
+/**
+ * Builds the archive `shape` describes for `dims` descriptor dimensions and returns
+ * `use(archive, picture_bins)`, the bins being those of its heatmap: the grid's own cells,
+ * or for a CVT its elites binned on 32 bins per dimension (2-D) or 8 (more).
+ */
+template <class Use>
+int with_archive(const ArchiveShape& shape, std::size_t dims, std::uint64_t seed, Use&& use) {
+  if (shape.cvt) {
+    std::vector<int> bins(dims, dims <= 2 ? 32 : 8);
+    return use(miqd::archive::Cvt({.num_cells = shape.cells.at(0), .dims = dims,
+                                   .num_samples = std::max<std::size_t>(50000, 20 * shape.cells[0]),
+                                   .seed = seed}, 1),
+               bins);
+  }
+  std::vector<int> bins(shape.cells.begin(), shape.cells.end());
+  return use(miqd::archive::Grid({.cells_per_dim = shape.cells}, 1), bins);
+}
+
+}  // namespace run
