@@ -11,6 +11,10 @@
 #include <string>
 #include <vector>
 
+#if MIQD_IO_POSIX
+#include <sys/stat.h>
+#endif
+
 namespace fs = std::filesystem;
 
 namespace {
@@ -36,6 +40,14 @@ miqd::io::Checkpoint sample(std::uint64_t iteration) {
 }
 
 enum class Mode : std::int16_t { a = -3, b = 9 };
+
+/// A fresh folder holding checkpoint.bin = sample(2) and checkpoint.bin.prev = sample(1).
+fs::path two_checkpoints(const std::string& name) {
+  const fs::path dir = scratch(name);
+  miqd::io::write_checkpoint(dir / "checkpoint.bin", sample(1));
+  miqd::io::write_checkpoint(dir / "checkpoint.bin", sample(2));
+  return dir;
+}
 
 }  // namespace
 
@@ -224,3 +236,59 @@ TEST_CASE("checkpoint: atomic replace keeps the previous file, failures overwrit
   CHECK_THROWS_AS(miqd::io::read_checkpoint(dir / "nothing.bin"), miqd::io::IoError);
   fs::remove_all(dir);
 }
+
+TEST_CASE("checkpoint: a write after a fallback to .prev keeps the good .prev, not the damaged file") {
+  const fs::path dir = two_checkpoints("checkpoint_rotation");
+  const fs::path path = dir / "checkpoint.bin";
+  const fs::path prev = dir / "checkpoint.bin.prev";
+  auto bytes = miqd::io::read_file(path);
+  bytes[bytes.size() / 2] ^= 0x40;  // the newest copy is damaged after it was written
+  miqd::io::write_file_atomic(path, bytes);
+  const auto latest = miqd::io::read_latest_checkpoint(path);
+  REQUIRE(latest.source == prev);
+  CHECK(latest.checkpoint == sample(1));
+
+  // The resumed run's first checkpoint replaces the damaged file; the only good copy stays.
+  miqd::io::write_checkpoint(path, sample(3));
+  CHECK(miqd::io::read_checkpoint(path) == sample(3));
+  CHECK(miqd::io::read_checkpoint(prev) == sample(1));
+  // From then on, rotation resumes as usual.
+  miqd::io::write_checkpoint(path, sample(4));
+  CHECK(miqd::io::read_checkpoint(prev) == sample(3));
+  fs::remove_all(dir);
+}
+
+#if MIQD_IO_POSIX
+TEST_CASE("checkpoint: a directory or FIFO in place of the file is refused without opening it; .prev is used") {
+  const fs::path dir = two_checkpoints("checkpoint_special");
+  const fs::path path = dir / "checkpoint.bin";
+  const fs::path prev = dir / "checkpoint.bin.prev";
+  SUBCASE("directory") {
+    fs::remove(path);
+    fs::create_directory(path);
+    CHECK_THROWS_WITH_AS(miqd::io::read_file(path), doctest::Contains("not a regular file (a directory)"),
+                         miqd::io::IoError);
+    const auto latest = miqd::io::read_latest_checkpoint(path);
+    CHECK(latest.source == prev);
+    CHECK(latest.checkpoint == sample(1));
+    CHECK(latest.fallback_reason.find("not a regular file") != std::string::npos);
+  }
+  SUBCASE("FIFO") {
+    // Opening a FIFO for reading blocks until a writer appears: with no writer this test
+    // would hang if the reader opened it.
+    fs::remove(path);
+    REQUIRE(::mkfifo(path.c_str(), 0644) == 0);
+    CHECK_THROWS_WITH_AS(miqd::io::read_file(path), doctest::Contains("not a regular file (a FIFO)"),
+                         miqd::io::IoError);
+    const auto latest = miqd::io::read_latest_checkpoint(path);
+    CHECK(latest.source == prev);
+    CHECK(latest.checkpoint == sample(1));
+    // The next checkpoint replaces the FIFO and does not rotate it into .prev.
+    miqd::io::write_checkpoint(path, sample(3));
+    CHECK(fs::is_regular_file(path));
+    CHECK(miqd::io::read_checkpoint(path) == sample(3));
+    CHECK(miqd::io::read_checkpoint(prev) == sample(1));
+  }
+  fs::remove_all(dir);
+}
+#endif

@@ -160,23 +160,13 @@ inline std::vector<std::uint8_t> encode_checkpoint(const Checkpoint& checkpoint)
   return w.take();
 }
 
-/**
- * @brief Parses and validates checkpoint bytes.
- *
- * Checks, in order: magic, minimum size, format version, declared size against the actual
- * size, CRC-32, then the section table.
- *
- * @param bytes  the file content.
- * @param name   how the data is named in error messages (the file name).
- * @return the sections.
- * @throws miqd::FormatError "<name>: <defect>", the defect being one of: bad magic,
- *         truncated, unknown format version, size mismatch, checksum mismatch, corrupt
- *         section table, duplicate section.
- */
-inline Checkpoint decode_checkpoint(std::span<const std::uint8_t> bytes, const std::string& name = "checkpoint") {
+namespace detail {
+/// decode_checkpoint()'s checks; the sections go to `out` when it is not null (a caller that
+/// only verifies a file does not copy its payloads).
+inline void decode_checkpoint_into(std::span<const std::uint8_t> bytes, const std::string& name, Checkpoint* out) {
   auto fail = [&](const std::string& what) { return FormatError(name + ": " + what); };
-  const std::size_t min_size = detail::checkpoint_header + 4;
-  if (bytes.size() >= 8 && !std::equal(bytes.begin(), bytes.begin() + 8, detail::checkpoint_magic))
+  const std::size_t min_size = checkpoint_header + 4;
+  if (bytes.size() >= 8 && !std::equal(bytes.begin(), bytes.begin() + 8, checkpoint_magic))
     throw fail("bad magic (not a miqd checkpoint)");
   if (bytes.size() < min_size)
     throw fail("truncated (" + std::to_string(bytes.size()) + " bytes; a checkpoint has at least " +
@@ -198,24 +188,57 @@ inline Checkpoint decode_checkpoint(std::span<const std::uint8_t> bytes, const s
   const std::uint32_t actual = crc32(body);
   if (stored != actual) throw fail("checksum mismatch (corrupt data: CRC-32 stored " + std::to_string(stored) +
                                    ", computed " + std::to_string(actual) + ")");
-  Checkpoint ck;
-  BinaryReader r(body.subspan(detail::checkpoint_header), name + ": section table");
-  try {
-    for (std::uint32_t i = 0; i < count; ++i) {
-      const auto name_len = r.get<std::uint16_t>();
-      const auto raw_name = r.get_bytes(name_len);
-      std::string section(reinterpret_cast<const char*>(raw_name.data()), raw_name.size());
-      const auto len = r.get<std::uint64_t>();
-      if (len > r.remaining()) throw fail("corrupt section table (section '" + section + "' runs past the end)");
-      const auto payload = r.get_bytes(static_cast<std::size_t>(len));
-      if (ck.contains(section)) throw fail("duplicate section '" + section + "'");
-      ck.set(std::move(section), std::vector<std::uint8_t>(payload.begin(), payload.end()));
-    }
-    r.expect_end();
-  } catch (const ConfigError& e) {
-    throw fail(std::string("corrupt section table (") + e.what() + ")");
+  std::vector<std::string> seen;
+  BinaryReader r(body.subspan(checkpoint_header), name + ": section table");
+  for (std::uint32_t i = 0; i < count; ++i) {
+    const auto name_len = r.get<std::uint16_t>();
+    const auto raw_name = r.get_bytes(name_len);
+    std::string section(reinterpret_cast<const char*>(raw_name.data()), raw_name.size());
+    const auto len = r.get<std::uint64_t>();
+    if (len > r.remaining()) throw fail("corrupt section table (section '" + section + "' runs past the end)");
+    const auto payload = r.get_bytes(static_cast<std::size_t>(len));
+    if (section.empty()) throw fail("corrupt section table (a section has an empty name)");
+    if (std::find(seen.begin(), seen.end(), section) != seen.end())
+      throw fail("duplicate section '" + section + "'");
+    seen.push_back(section);
+    if (out != nullptr) out->set(std::move(section), std::vector<std::uint8_t>(payload.begin(), payload.end()));
   }
+  r.expect_end();
+}
+}  // namespace detail
+
+/**
+ * @brief Parses and validates checkpoint bytes.
+ *
+ * Checks, in order: magic, minimum size, format version, declared size against the actual
+ * size, CRC-32, then the section table.
+ *
+ * @param bytes  the file content.
+ * @param name   how the data is named in error messages (the file name).
+ * @return the sections.
+ * @throws miqd::FormatError "<name>: <defect>", the defect being one of: bad magic,
+ *         truncated, unknown format version, size mismatch, checksum mismatch, corrupt
+ *         section table, duplicate section.
+ */
+inline Checkpoint decode_checkpoint(std::span<const std::uint8_t> bytes, const std::string& name = "checkpoint") {
+  Checkpoint ck;
+  detail::decode_checkpoint_into(bytes, name, &ck);
   return ck;
+}
+
+/**
+ * @brief Whether a file holds a valid checkpoint (the checks of decode_checkpoint(), without
+ * keeping the sections).
+ * @param path the file; a missing file or one that is not a regular file is not valid.
+ * @return true when read_checkpoint() would succeed.
+ */
+inline bool is_valid_checkpoint_file(const std::filesystem::path& path) {
+  try {
+    detail::decode_checkpoint_into(read_file(path), path.string(), nullptr);
+    return true;
+  } catch (const miqd::Error&) {
+    return false;
+  }
 }
 
 /**
@@ -225,12 +248,18 @@ inline Checkpoint decode_checkpoint(std::span<const std::uint8_t> bytes, const s
  * `<path>.prev`; rename the temporary over `<path>`; fsync the folder. On failure the
  * existing checkpoint is untouched.
  *
+ * Only a current file that is itself a valid checkpoint is kept as `<path>.prev`. After
+ * read_latest_checkpoint() fell back to `.prev` because `<path>` was damaged (or was a
+ * FIFO, say), the damaged file is replaced and `.prev`, then the only good copy, stays.
+ * The check reads the current file once per write.
+ *
  * @param path        the checkpoint file; its folder must exist.
  * @param checkpoint  the sections.
  * @throws miqd::io::IoError when the file system refuses a step.
  */
 inline void write_checkpoint(const std::filesystem::path& path, const Checkpoint& checkpoint) {
-  write_file_atomic(path, encode_checkpoint(checkpoint), /*keep_previous=*/true);
+  const bool keep_previous = is_valid_checkpoint_file(path);
+  write_file_atomic(path, encode_checkpoint(checkpoint), keep_previous);
 }
 
 /**

@@ -67,13 +67,67 @@ inline void fsync_dir(const std::filesystem::path& dir) {
 
 }  // namespace detail
 
+namespace detail {
+
+#if MIQD_IO_POSIX
+/// What a stat mode names, in words, for the "not a regular file" message.
+inline const char* file_kind(mode_t mode) {
+  if (S_ISDIR(mode)) return "a directory";
+  if (S_ISFIFO(mode)) return "a FIFO";
+  if (S_ISSOCK(mode)) return "a socket";
+  if (S_ISCHR(mode)) return "a character device";
+  if (S_ISBLK(mode)) return "a block device";
+  return "an unknown kind of file";
+}
+
+inline IoError not_regular(const std::filesystem::path& path, mode_t mode) {
+  return IoError("cannot read '" + path.string() + "': not a regular file (" + file_kind(mode) + ")");
+}
+#endif
+
+}  // namespace detail
+
 /**
  * @brief Reads a whole file into memory.
+ *
+ * Only regular files are read: a directory, FIFO, socket or device at the path is refused
+ * before it is opened (opening a FIFO blocks until a writer comes, a device may have side
+ * effects), and checked again on the opened descriptor in case it was swapped in between.
+ *
  * @param path  the file.
  * @return its bytes.
- * @throws miqd::io::IoError when the file cannot be opened or read.
+ * @throws miqd::io::IoError when the path is not a regular file or cannot be opened or read.
  */
 inline std::vector<std::uint8_t> read_file(const std::filesystem::path& path) {
+#if MIQD_IO_POSIX
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0)
+    throw IoError("cannot open '" + path.string() + "' for reading: " + detail::errno_text(errno));
+  if (!S_ISREG(st.st_mode)) throw detail::not_regular(path, st.st_mode);
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+  if (fd < 0) throw IoError("cannot open '" + path.string() + "' for reading: " + detail::errno_text(errno));
+  auto fail = [&](const IoError& e) {
+    (void)::close(fd);
+    return e;
+  };
+  if (::fstat(fd, &st) != 0) throw fail(IoError("cannot stat '" + path.string() + "': " + detail::errno_text(errno)));
+  if (!S_ISREG(st.st_mode)) throw fail(detail::not_regular(path, st.st_mode));
+  std::vector<std::uint8_t> bytes(static_cast<std::size_t>(st.st_size));
+  std::size_t done = 0;
+  while (done < bytes.size()) {
+    const ::ssize_t n = ::read(fd, bytes.data() + done, bytes.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) throw fail(IoError("cannot read '" + path.string() + "': " + detail::errno_text(errno)));
+    if (n == 0) break;  // shrank while being read: what is there is what a reader gets
+    done += static_cast<std::size_t>(n);
+  }
+  bytes.resize(done);
+  (void)::close(fd);
+  return bytes;
+#else
+  std::error_code ec;
+  if (std::filesystem::exists(path, ec) && !std::filesystem::is_regular_file(path, ec))
+    throw IoError("cannot read '" + path.string() + "': not a regular file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw IoError("cannot open '" + path.string() + "' for reading: " + detail::errno_text(errno));
   in.seekg(0, std::ios::end);
@@ -84,6 +138,7 @@ inline std::vector<std::uint8_t> read_file(const std::filesystem::path& path) {
   if (size > 0 && !in.read(reinterpret_cast<char*>(bytes.data()), size))
     throw IoError("cannot read '" + path.string() + "': " + detail::errno_text(errno));
   return bytes;
+#endif
 }
 
 /**
@@ -107,7 +162,10 @@ inline void write_file_atomic(const std::filesystem::path& path, std::span<const
   const fs::path tmp = fs::path(path.string() + ".tmp");
   const fs::path prev = fs::path(path.string() + ".prev");
 #if MIQD_IO_POSIX
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  // A leftover temporary is ours to replace; O_EXCL then guarantees a fresh regular file
+  // (opening a FIFO left under that name for writing would block).
+  (void)::unlink(tmp.c_str());
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
   if (fd < 0) throw IoError("cannot create '" + tmp.string() + "': " + detail::errno_text(errno));
   auto fail = [&](const std::string& what, int err) {
     (void)::close(fd);
