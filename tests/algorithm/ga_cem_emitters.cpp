@@ -61,7 +61,7 @@ TEST_CASE("GaEmitter: without crossover every child is an elite, drawn uniformly
   // freedom, 37.7 is its 0.999 quantile.
   double chi2 = 0;
   for (double k : count) chi2 += (k - n / 16.0) * (k - n / 16.0) / (n / 16.0);
-  MESSAGE("chi-square " << chi2);
+  INFO("chi-square " << chi2);
   CHECK(chi2 < 37.7);
 }
 
@@ -89,7 +89,7 @@ TEST_CASE("GaEmitter: crossover_probability is the share of children that mix tw
     const double expected = p * (1.0 - 1.0 / 16.0);
     const double se = std::sqrt(expected * (1 - expected) / static_cast<double>(n));
     const double share = static_cast<double>(mixed) / static_cast<double>(n);
-    MESSAGE("p " << p << ": mixed share " << share << ", expected " << expected);
+    INFO("p " << p << ": mixed share " << share << ", expected " << expected);
     CHECK(std::abs(share - expected) <= 4 * se + 1e-12);
   }
 }

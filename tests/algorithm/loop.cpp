@@ -24,8 +24,8 @@ using miqd::env::CoopPoint;
 
 // An emitter whose teams are all NaN: each of their episodes is invalid at the first step.
 struct NanTeams {
-  std::size_t n = 0;
-  [[nodiscard]] std::size_t count(std::size_t) const { return n; }
+  double fraction = 0;
+  [[nodiscard]] double share() const { return fraction; }
   [[nodiscard]] bool needs_transitions() const { return false; }
   template <class Ctx>
   void prepare(Ctx&, miqd::Rng&) {}
@@ -116,7 +116,7 @@ TEST_CASE("QdLoop: invalid offspring are counted, kept out of the archive, buffe
   pg.share = 1.0 / 8;  // the greedy actor only
   miqd::algorithm::QdLoop<WithInvalidParts> algo(
       miqd::test::toy_loop(63), CoopPoint(task), miqd::test::toy_grid(),
-      {NanTeams{6}, miqd::algorithm::PgEmitter(pg), miqd::algorithm::CemEmitter({.share = 1.0 / 8})});
+      {NanTeams{0.75}, miqd::algorithm::PgEmitter(pg), miqd::algorithm::CemEmitter({.share = 1.0 / 8})});
   algo.initialise();
   const auto& buffer = std::get<1>(algo.emitters()).buffer();
   REQUIRE(buffer.size() == 32 * 50);
@@ -154,6 +154,43 @@ TEST_CASE("QdLoop: the statistics account for every offspring, for every alias")
   check(miqd::test::toy_pga_me(64));
   check(miqd::test::toy_qd_pg_ma(64));
   check(miqd::test::toy_miqd_loop(64));
+}
+
+TEST_CASE("QdLoop: every alias runs for every batch size from 1 to 17") {
+  auto check = [](auto make) {
+    for (std::size_t batch = 1; batch <= 17; ++batch) {
+      CAPTURE(batch);
+      auto algo = make(batch);
+      std::size_t total = 0;
+      for (auto n : algo.emitter_counts()) total += n;
+      CHECK(total == batch);
+      algo.initialise();
+      const auto s = algo.step();
+      CHECK(s.added + s.improved + s.rejected + s.invalid == batch);
+      CHECK(algo.evaluations() == 32 + batch);
+    }
+  };
+  auto loop = [](std::size_t batch) {
+    auto p = miqd::test::toy_loop(65);
+    p.batch_size = batch;
+    return p;
+  };
+  using namespace miqd::algorithm;
+  check([&](std::size_t b) {
+    return miqd::test::ToyMe(loop(b), CoopPoint{}, miqd::test::toy_grid());
+  });
+  check([&](std::size_t b) {
+    return miqd::test::ToyPga(loop(b), CoopPoint{}, miqd::test::toy_grid(),
+                              pga_me_emitters(miqd::test::toy_pg()));
+  });
+  check([&](std::size_t b) {
+    return miqd::test::ToyQdPg(loop(b), CoopPoint{}, miqd::test::toy_grid(),
+                               qd_pg_emitters(miqd::test::toy_qd_pg(), miqd::test::toy_qd_pg()));
+  });
+  check([&](std::size_t b) {
+    return miqd::test::ToyMiqd(loop(b), CoopPoint{}, miqd::test::toy_grid(),
+                               miqd_emitters(miqd::test::toy_miqd()));
+  });
 }
 
 TEST_CASE("QdLoop::load: a state cut inside any record leaves every alias as it was") {

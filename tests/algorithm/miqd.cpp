@@ -27,9 +27,7 @@ TEST_CASE("Miqd: shares, fragment descriptors in the buffer, critic and MINE tra
   task.terminate_outside = false;  // every episode lasts 50 steps
   Algo algo = make(1, 1, task);
   auto& [ga, mi, cem] = algo.emitters();
-  CHECK(ga.count(8) == 2);
-  CHECK(mi.count(8) == 4);
-  CHECK(cem.count(8) == 2);
+  CHECK(algo.emitter_counts() == std::vector<std::size_t>{2, 4, 2});
   algo.initialise();
   REQUIRE(mi.buffer().size() == 32 * 50);
   // The buffer holds fd_t (eqs. 6-7, K = 5) of each step: recompute the first episode's.

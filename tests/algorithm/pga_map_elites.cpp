@@ -30,9 +30,7 @@ TEST_CASE("PgaMapElitesMA: shares split the batch into GA, PG and the greedy act
   Pga algo(miqd::test::toy_loop(1), CoopPoint(task), miqd::test::toy_grid(),
            miqd::algorithm::pga_me_emitters(miqd::test::toy_pg()));
   const auto& [ga, pg] = algo.emitters();
-  CHECK(ga.count(8) == 4);
-  CHECK(pg.count(8) == 4);
-  CHECK(ga.count(7) + pg.count(7) == 7);
+  CHECK(algo.emitter_counts() == std::vector<std::size_t>{4, 4});
   algo.initialise();
   // Every transition of the 32 initial 50-step episodes is in the buffer...
   CHECK(pg.buffer().size() == 32 * 50);

@@ -28,7 +28,7 @@ TEST_CASE("QdPgMA: a quality and a diversity emitter share the batch; both criti
   CHECK(quality.params().reward == miqd::algorithm::PgReward::extrinsic);
   CHECK(diversity.params().reward == miqd::algorithm::PgReward::novelty);
   CHECK_FALSE(diversity.params().inject_greedy_actor);
-  CHECK(quality.count(8) + diversity.count(8) == 8);
+  CHECK(algo.emitter_counts() == std::vector<std::size_t>{4, 4});
   algo.initialise();
   CHECK(quality.buffer().size() == diversity.buffer().size());
   algo.step();

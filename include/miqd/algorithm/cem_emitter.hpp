@@ -22,7 +22,7 @@ namespace miqd::algorithm {
 
 /// @brief Hyper-parameters of algorithm::CemEmitter.
 struct CemEmitterParams {
-  double share = 0.25;                    ///< fraction of each batch sampled from the distribution (rounded down)
+  double share = 0.25;                    ///< fraction of each batch sampled from the distribution (apportioned by the loop)
   variation::TeamCemParams cem{};         ///< variances, top-half selection, noise schedule (eq. 14)
 };
 
@@ -54,10 +54,8 @@ class CemEmitter {
   /// The parameters.
   [[nodiscard]] const CemEmitterParams& params() const noexcept { return p_; }
 
-  /// Offspring per iteration for a batch of `batch`: floor(share * batch).
-  [[nodiscard]] std::size_t count(std::size_t batch) const noexcept {
-    return static_cast<std::size_t>(std::floor(p_.share * static_cast<double>(batch) + 1e-9));
-  }
+  /// This emitter's share of each batch (the loop apportions the batch, see apportion()).
+  [[nodiscard]] double share() const noexcept { return p_.share; }
 
   /// The CEM reads fitness only.
   [[nodiscard]] bool needs_transitions() const noexcept { return false; }

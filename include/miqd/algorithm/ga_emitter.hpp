@@ -20,7 +20,7 @@ namespace miqd::algorithm {
 
 /// @brief Hyper-parameters of algorithm::GaEmitter.
 struct GaEmitterParams {
-  double share = 1.0;                      ///< fraction of each batch this emitter fills (rounded; see GaEmitter::count)
+  double share = 1.0;                      ///< fraction of each batch this emitter fills (the loop apportions the batch by largest remainder)
   double crossover_probability = 0.5;      ///< chance that a child first swaps agents with a second parent (eq. 16)
   variation::TeamCrossoverParams crossover{};  ///< which agents are swapped
   variation::IsoLineParams mutation{};     ///< Iso+LineDD sigmas (PGA-ME defaults 0.005 / 0.05)
@@ -59,12 +59,8 @@ class GaEmitter {
   /// The parameters.
   [[nodiscard]] const GaEmitterParams& params() const noexcept { return p_; }
 
-  /// Offspring per iteration for a batch of `batch`: floor(share * batch).
-  [[nodiscard]] std::size_t count(std::size_t batch) const noexcept {
-    // Rounded down (the policy-gradient share rounds up), so that complementary shares
-    // always add up to the batch; the epsilon absorbs binary fractions such as 0.3 * 10.
-    return static_cast<std::size_t>(std::floor(p_.share * static_cast<double>(batch) + 1e-9));
-  }
+  /// This emitter's share of each batch (the loop apportions the batch, see apportion()).
+  [[nodiscard]] double share() const noexcept { return p_.share; }
 
   /// Genetic variation learns nothing from transitions.
   [[nodiscard]] bool needs_transitions() const noexcept { return false; }

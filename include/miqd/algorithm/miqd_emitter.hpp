@@ -35,7 +35,7 @@ enum class TargetDescriptor {
 /// @brief Hyper-parameters of algorithm::MiqdEmitter; each choice the paper leaves open
 /// is a field with a documented default.
 struct MiqdEmitterParams {
-  double share = 0.5;                 ///< fraction of each batch filled with PG offspring (rounded up)
+  double share = 0.5;                 ///< fraction of each batch filled with PG offspring (apportioned by the loop)
   std::size_t critic_steps = 300;     ///< critic (and MINE) steps per iteration, as PGA-ME's budget
   std::size_t batch_size = 256;       ///< transitions per critic / MINE step
   std::size_t buffer_capacity = rl::ReplayBuffer<>::default_capacity;  ///< replay buffer size (1e6)
@@ -97,10 +97,8 @@ class MiqdEmitter {
   /// The parameters.
   [[nodiscard]] const MiqdEmitterParams& params() const noexcept { return p_; }
 
-  /// Offspring per iteration for a batch of `batch`: ceil(share * batch).
-  [[nodiscard]] std::size_t count(std::size_t batch) const noexcept {
-    return static_cast<std::size_t>(std::ceil(p_.share * static_cast<double>(batch) - 1e-9));
-  }
+  /// This emitter's share of each batch (the loop apportions the batch, see apportion()).
+  [[nodiscard]] double share() const noexcept { return p_.share; }
 
   /// The buffer needs every offspring's transitions.
   [[nodiscard]] bool needs_transitions() const noexcept { return true; }

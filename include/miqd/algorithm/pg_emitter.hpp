@@ -82,12 +82,8 @@ class PgEmitter {
   /// The parameters.
   [[nodiscard]] const PgEmitterParams& params() const noexcept { return p_; }
 
-  /// Offspring per iteration for a batch of `batch`: ceil(share * batch).
-  [[nodiscard]] std::size_t count(std::size_t batch) const noexcept {
-    // Rounded up (the genetic share rounds down), so that complementary shares always add
-    // up to the batch; the epsilon absorbs binary fractions such as 0.7 * 10.
-    return static_cast<std::size_t>(std::ceil(p_.share * static_cast<double>(batch) - 1e-9));
-  }
+  /// This emitter's share of each batch (the loop apportions the batch, see apportion()).
+  [[nodiscard]] double share() const noexcept { return p_.share; }
 
   /// The replay buffer needs every offspring's transitions.
   [[nodiscard]] bool needs_transitions() const noexcept { return true; }

@@ -13,11 +13,14 @@
 #include <sstream>
 #include <string>
 #include <tuple>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
+#include <miqd/algorithm/apportion.hpp>
 #include <miqd/algorithm/concepts.hpp>
 #include <miqd/algorithm/context.hpp>
+#include <miqd/archive/concepts.hpp>
 #include <miqd/archive/metrics.hpp>
 #include <miqd/core/eigen.hpp>
 #include <miqd/core/error.hpp>
@@ -99,7 +102,34 @@ class QdLoop {
   using results_type = std::vector<env::EpisodeResult>;       ///< one result per column
 
   static_assert(env::Environment<environment_type>,
-                "QdLoop: Parts::environment_type must model miqd::env::Environment");
+                "QdLoop: Parts::environment_type must model miqd::env::Environment "
+                "(include/miqd/env/concepts.hpp; docs: components.md, Environment)");
+  static_assert(archive::Archive<archive_type>,
+                "QdLoop: Parts::archive_type must model miqd::archive::Archive "
+                "(include/miqd/archive/concepts.hpp; docs: components.md, Archive)");
+
+ private:
+  template <class E>
+  static constexpr bool check_emitter() {
+    static_assert(Emitter<E, context_type, batch_type, results_type>,
+                  "QdLoop: every type of Parts::emitters_type must model "
+                  "miqd::algorithm::Emitter (include/miqd/algorithm/concepts.hpp; docs: "
+                  "algorithms.md, One iteration)");
+    static_assert(!DeclaresCheckpointHooks<E> || CheckpointedEmitter<E>,
+                  "QdLoop: an emitter that declares save or load must model "
+                  "miqd::algorithm::CheckpointedEmitter (`void save(std::ostream&) const` and "
+                  "`void load(std::istream&)`), or its state would silently go unsaved");
+    return true;
+  }
+  template <class Tuple>
+  struct CheckEmitters;
+  template <class... E>
+  struct CheckEmitters<std::tuple<E...>> {
+    static constexpr bool value = (check_emitter<E>() && ...);
+  };
+  static_assert(CheckEmitters<emitters_type>::value);
+
+ public:
 
   /**
    * @param params loop hyper-parameters.
@@ -107,7 +137,7 @@ class QdLoop {
    * @param archive an empty archive whose descriptor size equals the environment's
    *        feature size.
    * @param emitters the emitters, in the order they fill each batch.
-   * @throws miqd::ConfigError when the shares do not add up to the batch or the archive
+   * @throws miqd::ConfigError when the batch is empty, a share is invalid, or the archive
    *         does not fit the environment.
    */
   QdLoop(LoopParams params, environment_type environment, archive_type archive,
@@ -132,14 +162,10 @@ class QdLoop {
       }
       archive_ = archive_type(archive_.tessellation(), layout_.num_parameters());
     }
-    std::size_t total = 0;
-    std::apply([&](const auto&... e) { ((total += e.count(params_.batch_size)), ...); },
-               emitters_);
-    if (total != params_.batch_size) {
-      throw ConfigError("QdLoop: the emitters produce " + std::to_string(total) +
-                        " offspring per iteration but batch_size is " +
-                        std::to_string(params_.batch_size));
-    }
+    if (params_.batch_size == 0) throw ConfigError("QdLoop: batch_size must be at least 1");
+    std::vector<double> shares;
+    std::apply([&](const auto&... e) { (shares.push_back(e.share()), ...); }, emitters_);
+    counts_ = apportion(params_.batch_size, shares);
     if (params_.init_teams == 0) throw ConfigError("QdLoop: init_teams must be at least 1");
     // Emitters that own learned state (replay buffers, critics) build it here, from the
     // layout and a stream of their own, so that it exists before initialise() or load().
@@ -151,7 +177,9 @@ class QdLoop {
           (
               [&] {
                 Rng r = setup_rng.split(k++);
-                if constexpr (requires { e.setup(ctx, r); }) e.setup(ctx, r);
+                if constexpr (SetupEmitter<std::remove_cvref_t<decltype(e)>, context_type>) {
+                  e.setup(ctx, r);
+                }
               }(),
               ...);
         },
@@ -207,7 +235,7 @@ class QdLoop {
               [&] {
                 Rng r = iteration_rng.split(k++);
                 e.prepare(ctx, r);
-                const std::size_t n = e.count(params_.batch_size);
+                const std::size_t n = counts_[k - 1];
                 e.emit(ctx, r, batch, first, n);
                 first += n;
               }(),
@@ -221,6 +249,9 @@ class QdLoop {
   [[nodiscard]] const archive_type& archive() const noexcept { return archive_; }
   /// The emitters (e.g. to read a critic's loss).
   [[nodiscard]] emitters_type& emitters() noexcept { return emitters_; }
+  /// Offspring of each emitter per iteration, in bundle order: the batch apportioned over
+  /// the emitters' shares (algorithm::apportion).
+  [[nodiscard]] const std::vector<std::size_t>& emitter_counts() const noexcept { return counts_; }
   /// The team layout (agents' actors inside a team vector).
   [[nodiscard]] const nn::TeamLayout& layout() const noexcept { return layout_; }
   /// The prototype environment.
@@ -248,7 +279,7 @@ class QdLoop {
         [&](const auto&... e) {
           (
               [&] {
-                if constexpr (requires { e.save(os); }) e.save(os);
+                if constexpr (CheckpointedEmitter<std::remove_cvref_t<decltype(e)>>) e.save(os);
               }(),
               ...);
         },
@@ -290,7 +321,7 @@ class QdLoop {
         [&](auto&... e) {
           (
               [&] {
-                if constexpr (requires { e.load(is); }) e.load(is);
+                if constexpr (CheckpointedEmitter<std::remove_cvref_t<decltype(e)>>) e.load(is);
               }(),
               ...);
         },
@@ -368,6 +399,7 @@ class QdLoop {
   emitters_type emitters_;
   parallel::ThreadPool pool_;
   parallel::Evaluator<environment_type> evaluator_;
+  std::vector<std::size_t> counts_;
   std::size_t iteration_ = 0;
   std::size_t evaluations_ = 0;
 };
