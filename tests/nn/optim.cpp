@@ -39,8 +39,10 @@ TEST_CASE("Adam: three steps worked out by hand") {
     CHECK(theta[1] == doctest::Approx(expected[s][1]).epsilon(1e-11));
   }
   CHECK(adam.steps() == 3);
-  CHECK(adam.first_moment()(0) == doctest::Approx(-0.0245));
-  CHECK(adam.second_moment()(1) == doctest::Approx(0.004246));
+  // m_0 = 0.9 (-0.055) + 0.1 (0.25), v_1 = 0.999 (4e-3) + 0.001 (0.25): relative, since
+  // the default tolerance is about 1e-5 in absolute terms, 0.2 % of v_1.
+  CHECK(adam.first_moment()(0) == miqd::test::rel(-0.0245, 1e-12));
+  CHECK(adam.second_moment()(1) == miqd::test::rel(0.004246, 1e-12));
 
   // Float gives the same numbers to float precision.
   miqd::nn::Adam<float> adamf(2, {.lr = 0.1});

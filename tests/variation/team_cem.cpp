@@ -40,7 +40,8 @@ TEST_CASE("TeamCem: one update by hand (top half, weighted mean and variance)") 
     CHECK(cem.mean()[0] == doctest::Approx(mean));
     // Weighted variance of two points around their weighted mean: w1 w2 (a - b)^2.
     CHECK(cem.variance()[0] == doctest::Approx(w[0] * w[1] * 1.0 + 1e-3));
-    CHECK(cem.noise() == doctest::Approx(0.95 * 1e-3 + 0.05 * 1e-5));
+    // Relative: the default tolerance (about 1e-5 absolute) is 1 % of this value.
+    CHECK(cem.noise() == miqd::test::rel(0.95 * 1e-3 + 0.05 * 1e-5, 1e-12));
     CHECK(cem.generation() == 1);
   }
   {
