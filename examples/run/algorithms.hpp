@@ -7,6 +7,8 @@
 #include <cstdint>
 #include <stdexcept>
 #include <string>
+#include <tuple>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -21,7 +23,11 @@ namespace run {
 
 /// The algorithm names miqd-run accepts, in the order --list shows them.
 inline const std::vector<std::string>& algorithm_names() {
-  static const std::vector<std::string> names = {"map-elites", "pga-me", "qd-pg", "miqd"};
+  static const std::vector<std::string> names = {
+      "map-elites", "pga-me", "qd-pg", "miqd",
+      "miqd-episode-descriptor",  // paper Figure 3: full-episode descriptors, no fragments
+      "miqd-no-mi",               // paper Figure 5: no behavioural (MI) reward
+      "miqd-random-policies"};    // paper Figure 6: N-hat random teams in the target (eq. 12)
   return names;
 }
 
@@ -29,6 +35,8 @@ inline const std::vector<std::string>& algorithm_names() {
 struct EmitterSettings {
   miqd::algorithm::PgEmitterParams pg{};      ///< PGA-ME's PG emitter and both QD-PG emitters
   miqd::algorithm::MiqdEmitterParams miqd{};  ///< MIQD's gradient emitter
+  miqd::descriptor::FragmentParams fragments{};  ///< MIQD's fragment window K
+  std::size_t target_teams = 3;               ///< MIQD's N_K nearest (or N-hat random) target teams
   miqd::algorithm::CemEmitterParams cem{};    ///< MIQD's team CEM
 };
 
@@ -60,10 +68,31 @@ int with_algorithm(const std::string& name, const miqd::algorithm::LoopParams& p
                                    alg::qd_pg_emitters(settings.pg, settings.pg));
     return use(algo);
   }
-  if (name == "miqd") {
-    alg::Miqd<Env, Archive> algo(params, std::move(env), std::move(archive),
-                                 alg::miqd_emitters(settings.miqd, settings.cem));
+  // MIQD and its ablations: one alias each, the gradient emitter's parts built here.
+  auto miqd = [&]<class Algo>(std::type_identity<Algo>) {
+    using Gradient = std::tuple_element_t<1, typename Algo::emitters_type>;
+    using Descriptor = typename Gradient::descriptor_type;
+    using Candidates = typename Gradient::candidates_type;
+    Descriptor descriptor = [&] {
+      if constexpr (std::is_same_v<Descriptor, miqd::descriptor::FragmentDescriptor>) {
+        return Descriptor(settings.fragments);
+      } else {
+        return Descriptor();
+      }
+    }();
+    Algo algo(params, std::move(env), std::move(archive),
+              alg::miqd_emitters(Gradient(settings.miqd, std::move(descriptor),
+                                          Candidates(settings.target_teams)),
+                                 settings.cem));
     return use(algo);
+  };
+  if (name == "miqd") return miqd(std::type_identity<alg::Miqd<Env, Archive>>{});
+  if (name == "miqd-episode-descriptor") {
+    return miqd(std::type_identity<alg::MiqdEpisodeDescriptor<Env, Archive>>{});
+  }
+  if (name == "miqd-no-mi") return miqd(std::type_identity<alg::MiqdNoMutualInformation<Env, Archive>>{});
+  if (name == "miqd-random-policies") {
+    return miqd(std::type_identity<alg::MiqdRandomPolicies<Env, Archive>>{});
   }
   throw std::invalid_argument("run::with_algorithm: unknown algorithm '" + name + "'");
 }

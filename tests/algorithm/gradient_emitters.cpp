@@ -48,6 +48,28 @@ CoopPoint::params_type no_termination() {
   return task;
 }
 
+// One batch and one fd* from `a`'s buffer, and the TD targets both runs' MIQD emitters
+// compute for them from equal streams.
+struct TwinTargets {
+  miqd::rl::Batch<float> batch;
+  VectorX<float> fd_star;
+  MatrixX<float> ya, yb;
+};
+
+template <class A, class B>
+TwinTargets twin_targets(A& a, B& b, Eigen::Index fd_column) {
+  TwinTargets t;
+  auto& ea = std::get<1>(a.emitters());
+  auto& eb = std::get<1>(b.emitters());
+  miqd::Rng sample(51);
+  ea.buffer().sample(t.batch, 64, sample);
+  t.fd_star = t.batch.fragment_descriptors.col(fd_column);
+  miqd::Rng ra(52), rb(52);
+  ea.td_targets(a.archive(), t.batch, t.fd_star, ra, t.ya);
+  eb.td_targets(b.archive(), t.batch, t.fd_star, rb, t.yb);
+  return t;
+}
+
 }  // namespace
 
 TEST_CASE("PgEmitter: PG children climb the critic, the last column is the greedy actor") {
@@ -154,16 +176,8 @@ TEST_CASE("MiqdEmitter: the target adds lambda times MINE's reward; candidates a
   a.initialise();
   b.initialise();
   auto& ea = std::get<1>(a.emitters());
-  auto& eb = std::get<1>(b.emitters());
-  miqd::rl::Batch<float> batch;
-  miqd::Rng sample(51);
-  ea.buffer().sample(batch, 64, sample);
-  const VectorX<float> fd_star = batch.fragment_descriptors.col(7);
-  MatrixX<float> ya, yb;
-  miqd::Rng ra(52), rb(52);
-  ea.td_targets(a.archive(), batch, fd_star, ra, ya);
-  eb.td_targets(b.archive(), batch, fd_star, rb, yb);
-  auto mine = ea.mine();
+  const auto [batch, fd_star, ya, yb] = twin_targets(a, b, 7);
+  auto mine = ea.intrinsic();
   MatrixX<float> reward(1, 64);
   mine.rewards(batch, fd_star, reward);
   // The reward is not trivially constant, so the comparison below can fail.
@@ -194,9 +208,7 @@ TEST_CASE("MiqdEmitter: the target adds lambda times MINE's reward; candidates a
 }
 
 TEST_CASE("MiqdEmitter: the episode-descriptor ablation stores each episode's descriptor") {
-  auto params = miqd::test::toy_miqd();
-  params.use_fragments = false;
-  auto algo = miqd::test::toy_miqd_loop(53, 1, no_termination(), params);
+  auto algo = miqd::test::toy_miqd_loop<miqd::test::ToyMiqdEpisode>(53, 1, no_termination());
   algo.initialise();
   const auto& buf = std::get<1>(algo.emitters()).buffer();
   REQUIRE(buf.size() == 32 * 50);
@@ -224,10 +236,63 @@ TEST_CASE("MiqdEmitter: one iteration trains the critic and MINE") {
   const auto& mi = std::get<1>(algo.emitters());
   const VectorX<float> critic0 = mi.critic().head(0).parameters();
   const VectorX<float> critic1 = mi.critic().head(1).parameters();
-  const VectorX<float> mine0 = mi.mine().network().parameters();
+  const VectorX<float> mine0 = mi.intrinsic().network().parameters();
   algo.step();
   CHECK((mi.critic().head(0).parameters() - critic0).cwiseAbs().maxCoeff() > 1e-4);
   CHECK((mi.critic().head(1).parameters() - critic1).cwiseAbs().maxCoeff() > 1e-4);
-  CHECK((mi.mine().network().parameters() - mine0).cwiseAbs().maxCoeff() > 1e-5);
-  CHECK(mi.mine().steps() == 40);
+  CHECK((mi.intrinsic().network().parameters() - mine0).cwiseAbs().maxCoeff() > 1e-5);
+  CHECK(mi.intrinsic().steps() == 40);
+}
+
+TEST_CASE("MIQD's ablations: thread count does not change the archive; resume is exact") {
+  using namespace miqd::test;
+  check_threads_and_resume([](std::size_t t) { return toy_miqd_loop<ToyMiqdEpisode>(55, t); });
+  check_threads_and_resume([](std::size_t t) { return toy_miqd_loop<ToyMiqdNoMi>(55, t); });
+  check_threads_and_resume([](std::size_t t) { return toy_miqd_loop<ToyMiqdRandom>(55, t); });
+}
+
+TEST_CASE("MiqdNoMutualInformation: no reward is added and none is trained") {
+  // The critic is built before any intrinsic reward, so both runs start from the same
+  // critic; without MI the target is then exactly MIQD's with lambda = 0.
+  auto lambda0 = miqd::test::toy_miqd();
+  lambda0.mi_weight = 0.0;
+  auto a = miqd::test::toy_miqd_loop<miqd::test::ToyMiqdNoMi>(56);
+  auto b = miqd::test::toy_miqd_loop(56, 1, {}, lambda0);
+  a.initialise();
+  b.initialise();
+  auto& ea = std::get<1>(a.emitters());
+  auto& eb = std::get<1>(b.emitters());
+  REQUIRE(ea.critic().head(0).parameters() == eb.critic().head(0).parameters());
+  const auto t = twin_targets(a, b, 3);
+  CHECK(t.ya == t.yb);
+  a.step();
+  CHECK(ea.last_mutual_information() == 0.0);
+  CHECK(std::isfinite(ea.last_critic_loss()));
+}
+
+TEST_CASE("MiqdRandomPolicies: the target's teams are uniform archive draws, not fd*'s nearest") {
+  auto algo = miqd::test::toy_miqd_loop<miqd::test::ToyMiqdRandom>(59);
+  algo.initialise();
+  auto& e = std::get<1>(algo.emitters());
+  const auto& archive = algo.archive();
+  const VectorX<float> fd = VectorX<float>::Constant(2, 0.5f);
+  const auto nearest = archive.nearest(std::span<const float>(fd.data(), 2), 3);
+  miqd::Rng rng(60);
+  std::vector<std::size_t> hits(archive.capacity(), 0);
+  const int draws = 400;
+  for (int k = 0; k < draws; ++k) {
+    const auto cells = e.candidate_cells(archive, fd, rng);
+    REQUIRE(cells.size() == 3);
+    for (auto c : cells) {
+      REQUIRE(archive.occupied(c));
+      ++hits[c];
+    }
+  }
+  // 1200 uniform draws over the elites: every elite is drawn (the chance that one of ~20
+  // is never drawn is below 20 (1 - 1/20)^1200, about 1e-25), so most draws are not the
+  // three nearest fd*.
+  std::size_t near_hits = 0;
+  for (auto c : nearest) near_hits += hits[c];
+  for (auto c : archive.occupied_cells()) CHECK(hits[c] > 0);
+  CHECK(near_hits < static_cast<std::size_t>(draws * 3) / 2);
 }

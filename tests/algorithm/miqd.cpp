@@ -6,7 +6,7 @@
 
 #include <sstream>
 
-#include "algorithm/toy_setup.hpp"
+#include "algorithm/toy_algorithms.hpp"
 #include "support/archives.hpp"
 
 namespace {
@@ -15,8 +15,7 @@ using miqd::env::CoopPoint;
 using Algo = miqd::algorithm::Miqd<CoopPoint>;
 
 Algo make(std::uint64_t seed, std::size_t threads = 1, miqd::env::CoopPointParams task = {}) {
-  return Algo(miqd::test::toy_loop(seed, threads), CoopPoint(task), miqd::test::toy_grid(),
-              miqd::algorithm::miqd_emitters(miqd::test::toy_miqd()));
+  return miqd::test::toy_miqd_loop(seed, threads, task);
 }
 
 

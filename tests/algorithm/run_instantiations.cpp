@@ -28,7 +28,7 @@ run::EmitterSettings small_emitters() {
   s.miqd.critic_steps = 4;
   s.miqd.batch_size = 32;
   s.miqd.buffer_capacity = 5000;
-  s.miqd.half_window = 2;
+  s.fragments.half_window = 2;
   s.miqd.critic.hidden_sizes = {16, 16};
   s.miqd.mine.hidden = {16};
   s.miqd.policy_gradient.steps = 3;

@@ -10,6 +10,9 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <tuple>
+#include <type_traits>
+#include <utility>
 
 #include "algorithm/toy_setup.hpp"
 
@@ -19,6 +22,9 @@ using ToyMe = algorithm::MapElitesMA<env::CoopPoint>;
 using ToyPga = algorithm::PgaMapElitesMA<env::CoopPoint>;
 using ToyQdPg = algorithm::QdPgMA<env::CoopPoint>;
 using ToyMiqd = algorithm::Miqd<env::CoopPoint>;
+using ToyMiqdEpisode = algorithm::MiqdEpisodeDescriptor<env::CoopPoint>;
+using ToyMiqdNoMi = algorithm::MiqdNoMutualInformation<env::CoopPoint>;
+using ToyMiqdRandom = algorithm::MiqdRandomPolicies<env::CoopPoint>;
 
 inline ToyMe toy_map_elites(std::uint64_t seed, std::size_t threads = 1,
                             env::CoopPointParams task = {}) {
@@ -37,12 +43,22 @@ inline ToyQdPg toy_qd_pg_ma(std::uint64_t seed, std::size_t threads = 1,
                  algorithm::qd_pg_emitters(toy_qd_pg(), toy_qd_pg()));
 }
 
-// `mi` overrides the gradient emitter's parameters (e.g. an ablation of toy_miqd()).
-inline ToyMiqd toy_miqd_loop(std::uint64_t seed, std::size_t threads = 1,
-                             env::CoopPointParams task = {},
-                             algorithm::MiqdEmitterParams mi = toy_miqd()) {
-  return ToyMiqd(toy_loop(seed, threads), env::CoopPoint(task), toy_grid(),
-                 algorithm::miqd_emitters(std::move(mi)));
+// MIQD or one of its ablations (`Algo`); `mi` overrides the gradient emitter's
+// parameters. Fragments are toy_fragments().
+template <class Algo = ToyMiqd>
+Algo toy_miqd_loop(std::uint64_t seed, std::size_t threads = 1, env::CoopPointParams task = {},
+                   algorithm::MiqdEmitterParams mi = toy_miqd()) {
+  using Gradient = std::tuple_element_t<1, typename Algo::emitters_type>;
+  using Descriptor = typename Gradient::descriptor_type;
+  Descriptor descriptor = [] {
+    if constexpr (std::is_same_v<Descriptor, descriptor::FragmentDescriptor>) {
+      return toy_fragments();
+    } else {
+      return Descriptor();
+    }
+  }();
+  return Algo(toy_loop(seed, threads), env::CoopPoint(task), toy_grid(),
+              algorithm::miqd_emitters(Gradient(std::move(mi), std::move(descriptor))));
 }
 
 }  // namespace miqd::test

@@ -53,14 +53,13 @@ inline algorithm::PgEmitterParams toy_qd_pg() {
   return pg;
 }
 
-// MIQD's gradient emitter scaled to the toy task: small critic and MINE, short training,
-// fragments of 11 steps in 50-step episodes.
+// MIQD's gradient emitter scaled to the toy task: small critic and MINE, short training
+// (with toy_fragments(): fragments of 11 steps in 50-step episodes).
 inline algorithm::MiqdEmitterParams toy_miqd() {
   algorithm::MiqdEmitterParams mi;
   mi.critic_steps = 40;
   mi.batch_size = 64;
   mi.buffer_capacity = 100000;
-  mi.half_window = 5;
   mi.critic.hidden_sizes = {64, 64};
   mi.critic.learning_rate = 1e-3;
   mi.mine.hidden = {32, 32};
@@ -69,6 +68,11 @@ inline algorithm::MiqdEmitterParams toy_miqd() {
   mi.policy_gradient.batch_size = 64;
   mi.policy_gradient.learning_rate = 3e-3;
   return mi;
+}
+
+// Fragment descriptors over 2 x 5 + 1 steps, a fifth of a CoopPoint episode.
+inline descriptor::FragmentDescriptor toy_fragments() {
+  return descriptor::FragmentDescriptor({.half_window = 5});
 }
 
 // A 10 x 10 grid over the unit square (resized to the team by the loop).

@@ -106,3 +106,21 @@ TEST_CASE("Fragment descriptor: prefix sums equal the O(T K) definition on rando
   CHECK_THROWS_AS(fragment_descriptors(std::vector<float>{1, 2, 3, 4}, 2, 1, out, ws),
                   miqd::DimensionError);
 }
+
+TEST_CASE("StepDescriptor parts: fragments per step, or the episode descriptor at every step") {
+  // Three steps of two features; K = 1: windows {0,1}, {0,1,2}, {1,2}.
+  const std::vector<float> phi = {0, 1, 3, 1, 6, 4};  // phi_0 = (0, 1), phi_1 = (3, 1), phi_2 = (6, 4)
+  const std::vector<float> episode = {3, 2};
+  std::vector<float> out(6);
+  miqd::descriptor::FragmentDescriptor fragments({.half_window = 1});
+  fragments.per_step(phi, 2, episode, out);
+  // m = (1.5, 1), (3, 2), (4.5, 2.5); fd_0 = mean(m_0, m_1), fd_1 = mean(m_0..m_2), fd_2 = mean(m_1, m_2).
+  const std::vector<float> expected = {2.25f, 1.5f, 3.0f, 11.0f / 6, 3.75f, 2.25f};
+  for (std::size_t i = 0; i < 6; ++i) CHECK(out[i] == doctest::Approx(expected[i]).epsilon(1e-6).scale(0));
+  miqd::descriptor::EpisodeDescriptor whole;
+  whole.per_step(phi, 2, episode, out);
+  CHECK(out == std::vector<float>{3, 2, 3, 2, 3, 2});
+  std::vector<float> wrong(5);
+  CHECK_THROWS_AS(whole.per_step(phi, 2, episode, wrong), miqd::DimensionError);
+  CHECK_THROWS_AS(whole.per_step(phi, 2, std::vector<float>{1}, out), miqd::DimensionError);
+}

@@ -9,7 +9,9 @@
  */
 #pragma once
 
+#include <concepts>
 #include <tuple>
+#include <utility>
 
 #include <miqd/algorithm/cem_emitter.hpp>
 #include <miqd/algorithm/ga_emitter.hpp>
@@ -25,36 +27,69 @@ namespace miqd::algorithm {
  *
  * @tparam Env an env::Environment.
  * @tparam Archive an archive type (archive::Grid by default).
+ * @tparam Descriptor what the critic is conditioned on per step (descriptor::StepDescriptor).
+ * @tparam Intrinsic the behavioural reward I(s, u; fd*) (intrinsic::IntrinsicReward).
+ * @tparam Candidates the teams whose actions bootstrap the target (CandidateTeams).
  *
  * @code{.cpp}
  * using Algo = miqd::algorithm::Miqd<Env>;
  * Algo algo(params, env, archive, miqd::algorithm::miqd_emitters());
  * @endcode
  */
-template <class Env, class Archive = archive::Grid>
+template <class Env, class Archive = archive::Grid,
+          class Descriptor = descriptor::FragmentDescriptor,
+          class Intrinsic = intrinsic::Mine<float>, class Candidates = NearestArchiveTeams>
 struct MiqdParts {
   using environment_type = Env;   ///< the task
   using archive_type = Archive;   ///< the elites' container
-  using emitters_type = std::tuple<GaEmitter, MiqdEmitter, CemEmitter>;  ///< GA, MI-PG, CEM
+  /// The gradient emitter over the three parts.
+  using gradient_emitter_type = MiqdEmitter<Descriptor, Intrinsic, Candidates>;
+  /// Genetic, MI-conditioned policy gradient, team CEM.
+  using emitters_type = std::tuple<GaEmitter, gradient_emitter_type, CemEmitter>;
 };
 
 /**
  * @brief MIQD's emitters with their shares of each batch: genetic 1/4, MI-conditioned
  * policy gradient 1/2, team CEM 1/4 (for the paper's B = 8: 2, 4 and 2 teams). The paper
  * does not give the split; these shares keep PGA-ME's half of gradient offspring.
- * @param mi the gradient emitter's parameters (its share is kept).
+ * @tparam Gradient the gradient emitter (a MiqdEmitter over any parts).
+ * @param mi the gradient emitter (its share is kept).
  * @param cem the CEM emitter's parameters (its share is kept).
  * @param ga the genetic emitter's parameters (its share becomes the remainder).
  */
-inline std::tuple<GaEmitter, MiqdEmitter, CemEmitter> miqd_emitters(MiqdEmitterParams mi = {},
-                                                                     CemEmitterParams cem = {},
-                                                                     GaEmitterParams ga = {}) {
-  ga.share = 1.0 - mi.share - cem.share;
-  return {GaEmitter(ga), MiqdEmitter(std::move(mi)), CemEmitter(cem)};
+template <class Gradient>
+  requires requires(const Gradient& g) { { g.share() } -> std::convertible_to<double>; }
+std::tuple<GaEmitter, Gradient, CemEmitter> miqd_emitters(Gradient mi, CemEmitterParams cem = {},
+                                                          GaEmitterParams ga = {}) {
+  ga.share = 1.0 - mi.share() - cem.share;
+  return {GaEmitter(ga), std::move(mi), CemEmitter(cem)};
 }
 
-/// @brief MIQD: QdLoop over MiqdParts.
+/// @brief As above with the paper's parts (fragments, MINE, N_K nearest) built from `mi`.
+inline std::tuple<GaEmitter, MiqdEmitter<>, CemEmitter> miqd_emitters(MiqdEmitterParams mi = {},
+                                                                       CemEmitterParams cem = {},
+                                                                       GaEmitterParams ga = {}) {
+  return miqd_emitters(MiqdEmitter<>(std::move(mi)), cem, ga);
+}
+
+/// @brief MIQD: QdLoop over MiqdParts with the paper's parts.
 template <class Env, class Archive = archive::Grid>
 using Miqd = QdLoop<MiqdParts<Env, Archive>>;
+
+/// @brief Ablation of the paper's Figure 3: the critic is conditioned on full-episode
+/// descriptors (eq. 15) instead of fragments.
+template <class Env, class Archive = archive::Grid>
+using MiqdEpisodeDescriptor = QdLoop<MiqdParts<Env, Archive, descriptor::EpisodeDescriptor>>;
+
+/// @brief Ablation of the paper's Figure 5: no behavioural reward (I = 0, nothing trained).
+template <class Env, class Archive = archive::Grid>
+using MiqdNoMutualInformation =
+    QdLoop<MiqdParts<Env, Archive, descriptor::FragmentDescriptor, intrinsic::None<float>>>;
+
+/// @brief Ablation of the paper's Figure 6: the target's max runs over N-hat random archive
+/// teams (eq. 12) instead of the N_K nearest fd* (eq. 13).
+template <class Env, class Archive = archive::Grid>
+using MiqdRandomPolicies = QdLoop<MiqdParts<Env, Archive, descriptor::FragmentDescriptor,
+                                            intrinsic::Mine<float>, RandomArchiveTeams>>;
 
 }  // namespace miqd::algorithm

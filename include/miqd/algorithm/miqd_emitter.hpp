@@ -11,14 +11,20 @@
 #include <memory>
 #include <ostream>
 #include <span>
+#include <type_traits>
 #include <vector>
 
+#include <miqd/algorithm/candidate_teams.hpp>
 #include <miqd/algorithm/detail/buffer_layout.hpp>
 #include <miqd/core/eigen.hpp>
 #include <miqd/core/error.hpp>
 #include <miqd/core/rng.hpp>
+#include <miqd/descriptor/concepts.hpp>
+#include <miqd/descriptor/episode.hpp>
 #include <miqd/descriptor/fragment.hpp>
+#include <miqd/intrinsic/concepts.hpp>
 #include <miqd/intrinsic/mine.hpp>
+#include <miqd/intrinsic/none.hpp>
 #include <miqd/rl/replay_buffer.hpp>
 #include <miqd/rl/target_values.hpp>
 #include <miqd/rl/twin_critic.hpp>
@@ -39,16 +45,11 @@ struct MiqdEmitterParams {
   std::size_t critic_steps = 300;     ///< critic (and MINE) steps per iteration, as PGA-ME's budget
   std::size_t batch_size = 256;       ///< transitions per critic / MINE step
   std::size_t buffer_capacity = rl::ReplayBuffer<>::default_capacity;  ///< replay buffer size (1e6)
-  /// K of the fragment window 2K + 1 (paper eqs. 6-7; fragments of ~50 steps: K = 25).
-  /// Ablation "no fragments": set use_fragments = false to condition on episode descriptors.
-  std::size_t half_window = 25;
-  bool use_fragments = true;          ///< false: fd_t := the episode descriptor (ablation)
-  double mi_weight = 0.1;             ///< lambda of y = r + lambda I(s,u;fd*) + ... (0: no MI reward, ablation)
-  std::size_t neighbours = 3;         ///< N_K: archive elites whose actions bootstrap the target (1: nearest only, ablation)
+  double mi_weight = 0.1;             ///< lambda of y = r + lambda I(s,u;fd*) + ... (the intrinsic reward's weight)
   TargetDescriptor target = TargetDescriptor::archive_elite;  ///< how fd* of an offspring is drawn
   rl::TwinCriticParams critic{};      ///< twin conditioned critic Q(s, u, fd) (256-256, lr 3e-4, gamma 0.99, tau 0.005)
   rl::TargetSmoothingParams smoothing{};  ///< MATD3 target policy smoothing on neighbours' actions (0.2 / 0.5)
-  intrinsic::MineParams mine{};       ///< statistics network T(s, u, fd) (256-256, lr 1e-4, alpha 0.01)
+  intrinsic::MineParams mine{};       ///< statistics network T(s, u, fd) when the intrinsic reward is intrinsic::Mine (256-256, lr 1e-4, alpha 0.01)
   variation::PolicyGradientParams policy_gradient{};  ///< 100 Adam steps, lr 1e-3, batch 256 (eq. 9 with fd*)
 };
 
@@ -56,9 +57,23 @@ struct MiqdEmitterParams {
  * @brief MIQD's gradient emitter (MIQD paper, section 4): parents from the archive climb a
  * critic conditioned on a target fragment descriptor, Q(s, u, fd*).
  *
+ * @tparam Descriptor a descriptor::StepDescriptor: what each stored transition is
+ *         conditioned on. descriptor::FragmentDescriptor (the paper, eqs. 6-7) or
+ *         descriptor::EpisodeDescriptor (the full-episode ablation, Figure 3).
+ * @tparam Intrinsic an intrinsic::IntrinsicReward I(s, u; fd*) added to r with weight
+ *         `mi_weight`: intrinsic::Mine (the paper, eqs. 8 and 10-11) or intrinsic::None
+ *         (the ablation without behavioural reward, Figure 5). A type constructible as
+ *         `Intrinsic(x_size, z_size, rng, params.mine)` is built so; any other is
+ *         default-constructed. A TrainableIntrinsicReward takes one step per critic step;
+ *         one that does not exist is not trained.
+ * @tparam Candidates an algorithm::CandidateTeams: whose target actions give the max in
+ *         the target. NearestArchiveTeams (the N_K elites nearest fd*, eq. 13) or
+ *         RandomArchiveTeams (N-hat uniform elites, eq. 12; Figure 6's ablation).
+ *
  * **Data.** Every valid episode of the batch enters the replay buffer with, for each step,
- * its fragment descriptor fd_t (eqs. 6-7: features averaged over a centred window of
- * 2K + 1 steps, twice, truncated at the episode edges).
+ * the descriptor `Descriptor` gives it: by default the fragment descriptor fd_t (eqs. 6-7:
+ * features averaged over a centred window of 2K + 1 steps, twice, truncated at the episode
+ * edges).
  *
  * **Critic and MINE (prepare).** Each of `critic_steps` steps draws a batch and one target
  * descriptor fd* (the fd_t of a uniformly chosen transition of the batch, so that targets
@@ -68,8 +83,9 @@ struct MiqdEmitterParams {
  *    correction); its per-step reward I(s, u; fd*) = T(s, u, fd*) - log m is the paper's
  *    step-level decomposition of the fragment mutual information;
  * 2. the target y = r + lambda I(s, u; fd*) + gamma (1 - done) max_{i in N_K(fd*)} min_j
- *    Q'_j(s', pi_i(o'), fd*), where N_K(fd*) are the `neighbours` archive elites nearest
- *    fd* (population-based target values, eq. 13) and the actions get MATD3 smoothing;
+ *    Q'_j(s', pi_i(o'), fd*), where N_K(fd*) are the teams `Candidates` picks (by default
+ *    the N_K = 3 archive elites nearest fd*, population-based target values, eq. 13) and
+ *    the actions get MATD3 smoothing;
  * 3. both critic heads take one Adam step on (Q_j(s, u, fd*) - y)^2; targets are Polyak
  *    averaged.
  *
@@ -77,18 +93,32 @@ struct MiqdEmitterParams {
  * (`target`), and every agent's actor climbs dQ_1(s, u, fd*)/du_a (eq. 9) on buffer
  * batches, concurrently on the loop's thread pool.
  *
- * Ablations of the paper: `use_fragments = false`, `mi_weight = 0`, `neighbours = 1`.
+ * The paper's ablations are this emitter with one part swapped (algorithm::MiqdEpisodeDescriptor,
+ * algorithm::MiqdNoMutualInformation, algorithm::MiqdRandomPolicies).
  *
- * Models algorithm::Emitter; buffer, critic and MINE are checkpointed by save()/load().
+ * Models algorithm::Emitter; buffer, critic and a learned intrinsic reward are
+ * checkpointed by save()/load().
  */
+template <descriptor::StepDescriptor Descriptor = descriptor::FragmentDescriptor,
+          intrinsic::IntrinsicReward Intrinsic = intrinsic::Mine<float>,
+          class Candidates = NearestArchiveTeams>
 class MiqdEmitter {
  public:
-  /// @param params share, budgets and every open choice of the method.
-  explicit MiqdEmitter(MiqdEmitterParams params = {}) : p_(std::move(params)) {
+  using descriptor_type = Descriptor;  ///< per-step conditioning of the stored transitions
+  using intrinsic_type = Intrinsic;    ///< I(s, u; fd*) of the target
+  using candidates_type = Candidates;  ///< teams whose actions bootstrap the target
+
+  /**
+   * @param params share, budgets and every open choice of the method.
+   * @param descriptor the per-step descriptor (e.g. FragmentDescriptor({.half_window = 25})).
+   * @param candidates the target's candidate teams (e.g. NearestArchiveTeams(3)).
+   */
+  explicit MiqdEmitter(MiqdEmitterParams params = {}, Descriptor descriptor = Descriptor(),
+                       Candidates candidates = Candidates())
+      : p_(std::move(params)), descriptor_(std::move(descriptor)), candidates_(std::move(candidates)) {
     if (!(p_.share >= 0.0 && p_.share <= 1.0)) {
       throw ConfigError("MiqdEmitter: share must be in [0, 1], got " + std::to_string(p_.share));
     }
-    if (p_.neighbours == 0) throw ConfigError("MiqdEmitter: neighbours (N_K) must be at least 1");
     if (!(p_.mi_weight >= 0.0) || !std::isfinite(p_.mi_weight)) {
       throw ConfigError("MiqdEmitter: mi_weight (lambda) must be finite and >= 0");
     }
@@ -96,6 +126,10 @@ class MiqdEmitter {
 
   /// The parameters.
   [[nodiscard]] const MiqdEmitterParams& params() const noexcept { return p_; }
+  /// The per-step descriptor part.
+  [[nodiscard]] const Descriptor& descriptor() const noexcept { return descriptor_; }
+  /// The candidate-teams part.
+  [[nodiscard]] const Candidates& candidates() const noexcept { return candidates_; }
 
   /// This emitter's share of each batch (the loop apportions the batch, see apportion()).
   [[nodiscard]] double share() const noexcept { return p_.share; }
@@ -115,8 +149,13 @@ class MiqdEmitter {
     rl::TwinCriticParams critic = p_.critic;
     critic.conditioning_size = env.feature_size();
     critic_ = std::make_unique<rl::TwinCritic<float>>(layout.state_size, layout.action_size, critic, rng);
-    mine_ = std::make_unique<intrinsic::Mine<float>>(layout.state_size + layout.action_size,
-                                                     env.feature_size(), rng, p_.mine);
+    const std::size_t x_size = layout.state_size + layout.action_size;
+    if constexpr (std::is_constructible_v<Intrinsic, std::size_t, std::size_t, Rng&,
+                                          const intrinsic::MineParams&>) {
+      intrinsic_ = std::make_unique<Intrinsic>(x_size, env.feature_size(), rng, p_.mine);
+    } else {
+      intrinsic_ = std::make_unique<Intrinsic>();
+    }
     targets_ = std::make_unique<rl::TeamSetMaxValues<float>>(ctx.layout, p_.smoothing);
     pg_ = std::make_unique<variation::PolicyGradient<float>>(ctx.layout, p_.policy_gradient);
   }
@@ -133,7 +172,9 @@ class MiqdEmitter {
     double critic_loss = 0, mi = 0;
     for (std::size_t k = 0; k < p_.critic_steps; ++k) {
       buffer_->sample(batch_, p_.batch_size, rng);
-      mi += mine_->train(batch_, rng);
+      if constexpr (intrinsic::TrainableIntrinsicReward<Intrinsic>) {
+        mi += intrinsic_->train(batch_, rng);
+      }
       // One target descriptor for the step, drawn from the fragments that occurred.
       const auto pick = static_cast<Eigen::Index>(
           rng.uniform_int(static_cast<std::uint64_t>(batch_.size())));
@@ -167,13 +208,13 @@ class MiqdEmitter {
     const auto n = static_cast<Eigen::Index>(batch.size());
     fd_star_ = fd_star.replicate(1, n);
     std::vector<std::span<const float>> teams;
-    for (auto c : neighbour_cells(archive, fd_star)) teams.push_back(archive.solution(c));
+    for (auto c : candidate_cells(archive, fd_star, rng)) teams.push_back(archive.solution(c));
     targets_->set_teams(std::move(teams));
     rewards_ = batch.rewards;
     if (p_.mi_weight > 0) {
-      intrinsic_.resize(1, n);
-      mine_->rewards(batch, fd_star_.leftCols(1), intrinsic_);
-      rewards_ += static_cast<float>(p_.mi_weight) * intrinsic_;
+      bonus_.resize(1, n);
+      intrinsic_->rewards(batch, fd_star_.leftCols(1), bonus_);
+      rewards_ += static_cast<float>(p_.mi_weight) * bonus_;
     }
     next_.resize(1, n);
     targets_->next_values(*critic_, batch, fd_star_, rng, next_);
@@ -182,15 +223,19 @@ class MiqdEmitter {
   }
 
   /**
-   * @brief N_K(fd): the `neighbours` elites whose descriptors are nearest `fd` (eq. 13),
-   * nearest first, whose target actions bootstrap the critic's target.
+   * @brief The cells whose teams bootstrap the target for `fd` (by default N_K(fd), the
+   * elites nearest fd, eq. 13).
    * @param archive the elites. @param fd a descriptor, feature_size values.
+   * @param rng randomness of a random choice (RandomArchiveTeams).
    */
   template <class Archive>
-  [[nodiscard]] std::vector<std::size_t> neighbour_cells(
-      const Archive& archive, const Eigen::Ref<const VectorX<float>>& fd) const {
-    return archive.nearest(std::span<const float>(fd.data(), static_cast<std::size_t>(fd.size())),
-                           p_.neighbours);
+  [[nodiscard]] std::vector<std::size_t> candidate_cells(
+      const Archive& archive, const Eigen::Ref<const VectorX<float>>& fd, Rng& rng) {
+    static_assert(CandidateTeams<Candidates, Archive>,
+                  "MiqdEmitter: Candidates must model miqd::algorithm::CandidateTeams "
+                  "(include/miqd/algorithm/candidate_teams.hpp)");
+    return candidates_.cells(
+        archive, std::span<const float>(fd.data(), static_cast<std::size_t>(fd.size())), rng);
   }
 
   /// The candidate teams of the last td_targets() (views into the archive).
@@ -234,7 +279,7 @@ class MiqdEmitter {
   }
 
   /**
-   * @brief Adds every valid episode, with its per-step fragment descriptors, to the buffer.
+   * @brief Adds every valid episode, with its per-step descriptors, to the buffer.
    * @param ctx the loop context (unused). @param batch the teams (unused).
    * @param results their results, with transitions.
    */
@@ -248,16 +293,11 @@ class MiqdEmitter {
       if (!r.valid || r.transitions.steps == 0) continue;
       const auto& tr = r.transitions;
       const auto F = tr.feature_size;
-      MatrixX<float> fd(static_cast<Eigen::Index>(F), static_cast<Eigen::Index>(tr.steps));
-      if (p_.use_fragments) {
-        fragments_.resize(F * tr.steps);
-        descriptor::fragment_descriptors(tr.features, F, p_.half_window, fragments_, workspace_);
-        fd = ConstMatrixMap<float>(fragments_.data(), static_cast<Eigen::Index>(F),
-                                   static_cast<Eigen::Index>(tr.steps));
-      } else {
-        fd = ConstVectorMap<float>(r.descriptor.data(), static_cast<Eigen::Index>(F))
-                 .replicate(1, static_cast<Eigen::Index>(tr.steps));
-      }
+      step_descriptors_.resize(static_cast<Eigen::Index>(F), static_cast<Eigen::Index>(tr.steps));
+      descriptor_.per_step(tr.features, F, r.descriptor,
+                           std::span<float>(step_descriptors_.data(),
+                                            static_cast<std::size_t>(step_descriptors_.size())));
+      const auto& fd = step_descriptors_;
       buffer_->add_episode(tr, fd, no_episode_descriptor);
     }
   }
@@ -266,19 +306,20 @@ class MiqdEmitter {
   [[nodiscard]] const rl::ReplayBuffer<float>& buffer() const { require_setup(); return *buffer_; }
   /// The conditioned critic (after setup()).
   [[nodiscard]] const rl::TwinCritic<float>& critic() const { require_setup(); return *critic_; }
-  /// MINE's statistics network T(s, u, fd) (after setup()).
-  [[nodiscard]] const intrinsic::Mine<float>& mine() const { require_setup(); return *mine_; }
+  /// The intrinsic reward, e.g. MINE's statistics network T(s, u, fd) (after setup()).
+  [[nodiscard]] const Intrinsic& intrinsic() const { require_setup(); return *intrinsic_; }
   /// Mean TD loss of the last prepare().
   [[nodiscard]] double last_critic_loss() const noexcept { return last_critic_loss_; }
-  /// Mean MINE estimate of I((s, u); fd) over the last prepare(), in nats.
+  /// Mean MINE estimate of I((s, u); fd) over the last prepare(), in nats (0 when the
+  /// intrinsic reward is not trained).
   [[nodiscard]] double last_mutual_information() const noexcept { return last_mi_; }
 
-  /// Writes buffer, critic and MINE.
+  /// Writes buffer, critic and the intrinsic reward's learned state.
   void save(std::ostream& os) const {
     require_setup();
     buffer_->save(os);
     critic_->save(os);
-    mine_->save(os);
+    if constexpr (requires { intrinsic_->save(os); }) intrinsic_->save(os);
   }
 
   /// Restores what save() wrote. @throws miqd::FormatError on a truncated or foreign stream.
@@ -289,7 +330,7 @@ class MiqdEmitter {
       throw FormatError("MiqdEmitter::load: the saved replay buffer has another layout");
     }
     critic_->load(is);
-    mine_->load(is);
+    if constexpr (requires { intrinsic_->load(is); }) intrinsic_->load(is);
     *buffer_ = std::move(buffer);
   }
 
@@ -302,16 +343,16 @@ class MiqdEmitter {
   }
 
   MiqdEmitterParams p_;
+  Descriptor descriptor_;
+  Candidates candidates_;
   std::unique_ptr<rl::ReplayBuffer<float>> buffer_;
   std::unique_ptr<rl::TwinCritic<float>> critic_;
-  std::unique_ptr<intrinsic::Mine<float>> mine_;
+  std::unique_ptr<Intrinsic> intrinsic_;
   std::unique_ptr<rl::TeamSetMaxValues<float>> targets_;
   std::unique_ptr<variation::PolicyGradient<float>> pg_;
   rl::Batch<float> batch_;
   VectorX<float> fd_pick_;
-  MatrixX<float> fd_star_, rewards_, intrinsic_, next_, y_;
-  std::vector<float> fragments_;
-  std::vector<double> workspace_;
+  MatrixX<float> fd_star_, rewards_, bonus_, next_, y_, step_descriptors_;
   double last_critic_loss_ = 0, last_mi_ = 0;
 };
 

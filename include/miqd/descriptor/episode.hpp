@@ -4,6 +4,7 @@
  */
 #pragma once
 
+#include <algorithm>
 #include <cstddef>
 #include <span>
 #include <string>
@@ -72,5 +73,35 @@ inline void episode_descriptor(std::span<const float> phi, std::size_t feature_s
   episode_descriptor(phi, feature_size, out);
   return out;
 }
+
+/**
+ * @brief The StepDescriptor that gives every step its episode's descriptor (eq. 15): the
+ * full-episode conditioning of MIQD's ablation (paper Figure 3) and of DCG-MAP-Elites.
+ *
+ * @code{.cpp}
+ * miqd::descriptor::EpisodeDescriptor d;
+ * d.per_step(phi, F, episode, out);   // out = episode, repeated for every step
+ * @endcode
+ */
+class EpisodeDescriptor {
+ public:
+  /**
+   * @brief Writes `episode` into every step of `out`.
+   * @param phi the episode's features, F x T (only its length is read).
+   * @param feature_size F.
+   * @param episode the episode descriptor, F values.
+   * @param out F x T values.
+   * @throws miqd::DimensionError on a size mismatch.
+   */
+  void per_step(std::span<const float> phi, std::size_t feature_size,
+                std::span<const float> episode, std::span<float> out) const {
+    const std::size_t steps = detail::steps_of("EpisodeDescriptor::per_step", phi, feature_size);
+    miqd::detail::check_size("EpisodeDescriptor::per_step: episode", episode.size(), feature_size);
+    miqd::detail::check_size("EpisodeDescriptor::per_step: out", out.size(), phi.size());
+    for (std::size_t t = 0; t < steps; ++t) {
+      std::copy(episode.begin(), episode.end(), out.begin() + static_cast<std::ptrdiff_t>(t * feature_size));
+    }
+  }
+};
 
 }  // namespace miqd::descriptor

@@ -124,6 +124,7 @@ inline void fragment_descriptors(std::span<const float> phi, std::size_t feature
  * @endcode
  *
  * Not thread-safe (the workspace is shared between calls): give each worker its own copy.
+ * Models descriptor::StepDescriptor.
  */
 class FragmentDescriptor {
  public:
@@ -141,6 +142,20 @@ class FragmentDescriptor {
    */
   void compute(std::span<const float> phi, std::size_t feature_size, std::span<float> out) {
     fragment_descriptors(phi, feature_size, params_.half_window, out, workspace_);
+  }
+
+  /**
+   * @brief As compute(), modelling descriptor::StepDescriptor (the critic conditioning of
+   * MIQD's gradient emitter).
+   * @param phi the per-step features, F x T, step-major.
+   * @param feature_size F.
+   * @param episode the episode descriptor (unused: fragments come from phi alone).
+   * @param out receives F x T values.
+   */
+  void per_step(std::span<const float> phi, std::size_t feature_size,
+                std::span<const float> episode, std::span<float> out) {
+    (void)episode;
+    compute(phi, feature_size, out);
   }
 
  private:
