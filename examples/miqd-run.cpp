@@ -6,10 +6,15 @@
 // checkpoint.bin (+ checkpoint.bin.prev), archive.png (Figure-4-style heatmap) and
 // curves.png (QD-score, coverage, max fitness). `--resume` continues a killed run from its
 // last checkpoint, exactly as if it had not stopped.
+//
+// The folder is locked for the run's life (miqd-run.lock) and proved writable before any
+// work. Ctrl-C or SIGTERM finishes the current iteration, checkpoints and exits 130 / 143
+// with the command that resumes; a second signal exits at once (the last checkpoint stays
+// valid: every file is replaced atomically).
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 #include <sstream>
 #include <string>
@@ -18,12 +23,15 @@
 #include <miqd/env/coop_point.hpp>
 #include <miqd/io/checkpoint.hpp>
 #include <miqd/io/progress.hpp>
+
+#include <unistd.h>
 #ifdef MIQD_HAS_MUJOCO
 #include <miqd/env/mujoco/mamujoco.hpp>
 #endif
 
 #include "run/algorithms.hpp"
 #include "run/config.hpp"
+#include "run/folder.hpp"
 #include "run/output.hpp"
 
 namespace {
@@ -33,6 +41,49 @@ using run::Config;
 using run::UsageError;
 
 const std::vector<std::string>& kAlgorithms = run::algorithm_names();
+
+// The first SIGINT/SIGTERM received, or 0. Only the handler writes it; the iteration loop
+// reads it between iterations. The process-wide flag lives here, in the program, not in the
+// library: a signal is the program's business.
+volatile std::sig_atomic_t g_stop_signal = 0;
+
+extern "C" void on_stop_signal(int sig) {
+  // Async-signal-safe only: a second signal ends the process at once. Every file in the
+  // folder is replaced by rename, so whatever is on disk is complete.
+  if (g_stop_signal != 0) ::_exit(128 + sig);
+  g_stop_signal = sig;
+}
+
+void install_stop_handlers() {
+  struct sigaction sa {};
+  sa.sa_handler = on_stop_signal;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = SA_RESTART;
+  (void)::sigaction(SIGINT, &sa, nullptr);
+  (void)::sigaction(SIGTERM, &sa, nullptr);
+}
+
+/// The command line that continues this run: the same flags with --resume, never --force
+/// (which would delete the checkpoint), quoted for a POSIX shell.
+std::string resume_command(int argc, char** argv) {
+  auto quoted = [](const std::string& a) {
+    if (!a.empty() && a.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789-_=./:,+@%") ==
+                          std::string::npos)
+      return a;
+    std::string q = "'";
+    for (char ch : a) q += ch == '\'' ? std::string("'\\''") : std::string(1, ch);
+    return q + "'";
+  };
+  std::string cmd = quoted(argv[0]);
+  bool has_resume = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--force") continue;
+    has_resume = has_resume || a == "--resume";
+    cmd += " " + quoted(a);
+  }
+  return has_resume ? cmd : cmd + " --resume";
+}
 constexpr const char* kCheapTask = "coop-point";
 
 std::vector<std::string> task_list() {
@@ -58,11 +109,20 @@ void print_help() {
   for (const auto& [k, help] : run::keys()) std::printf("  --%-18s %s\n", k.c_str(), help.c_str());
   std::printf("  --%-18s %s\n", "config FILE", "JSON object with the keys above (flags win)");
   std::printf("  --%-18s %s\n", "resume", "continue the run in --out from its last checkpoint");
+  std::printf("  --%-18s %s\n", "force",
+              "start a new run in --out even though it holds run files: deletes them first");
   std::printf("  --%-18s %s\n", "list", "list tasks and algorithms");
   std::printf("  --%-18s %s\n", "help", "this text");
+  std::printf("\nA fresh run refuses an --out that holds any run file unless --resume or --force\n"
+              "is given (run files: %s).\n"
+              "One miqd-run at a time may use a folder (lock: %s).\n"
+              "Ctrl-C or SIGTERM: the current iteration finishes, a checkpoint is written and the\n"
+              "program prints the command that resumes, then exits 130 (SIGINT) or 143 (SIGTERM);\n"
+              "a second signal exits at once, leaving the last checkpoint.\n",
+              joined(run::run_files()).c_str(), run::kLockFile);
 }
 
-Config parse(int argc, char** argv, bool& list, bool& help) {
+Config parse(int argc, char** argv, bool& list, bool& help, bool& force) {
   Config c;
   std::vector<std::pair<std::string, std::string>> flags;
   std::string config_file;
@@ -73,6 +133,7 @@ Config parse(int argc, char** argv, bool& list, bool& help) {
     if (a == "help") { help = true; continue; }
     if (a == "list") { list = true; continue; }
     if (a == "resume") { c.resume = true; continue; }
+    if (a == "force") { force = true; continue; }
     std::string value;
     if (const auto eq = a.find('='); eq != std::string::npos) {
       value = a.substr(eq + 1);
@@ -86,6 +147,7 @@ Config parse(int argc, char** argv, bool& list, bool& help) {
   }
   if (!config_file.empty()) run::load_file(c, config_file);
   for (const auto& [k, v] : flags) run::set(c, k, v);
+  if (force && c.resume) throw UsageError("--force and --resume exclude each other (--force deletes the run --resume continues)");
   const auto tasks = task_list();
   if (std::find(tasks.begin(), tasks.end(), c.task) == tasks.end())
     throw UsageError("unknown task '" + c.task + "'; accepted: " + joined(tasks));
@@ -120,13 +182,18 @@ double fitness_offset(const Config& c) {
 
 template <class Algo>
 int drive(Algo& algo, const Config& cfg, const std::vector<int>& picture_bins,
-          const std::vector<std::string>& axis_names) {
+          const std::vector<std::string>& axis_names, const std::string& resume_with) {
   const fs::path out = cfg.out;
   const fs::path checkpoint_path = out / "checkpoint.bin";
   std::vector<run::Row> rows;
   double seconds_before = 0;
 
-  if (cfg.resume) {
+  // A run killed before its first checkpoint (written right after initialisation) left
+  // nothing to continue from: --resume then starts it from the beginning.
+  const bool resuming = cfg.resume && (run::exists_at(checkpoint_path) || run::exists_at(checkpoint_path.string() + ".prev"));
+  if (cfg.resume && !resuming)
+    std::fprintf(stderr, "miqd-run: '%s' holds no checkpoint yet; starting the run from the beginning\n", out.c_str());
+  if (resuming) {
     auto latest = miqd::io::read_latest_checkpoint(checkpoint_path);
     if (!latest.fallback_reason.empty())
       std::fprintf(stderr, "miqd-run: %s; resuming from %s\n", latest.fallback_reason.c_str(),
@@ -146,10 +213,7 @@ int drive(Algo& algo, const Config& cfg, const std::vector<int>& picture_bins,
     std::fprintf(stderr, "miqd-run: resumed at iteration %zu (%zu evaluations)\n", algo.iteration(),
                  algo.evaluations());
   } else {
-    fs::create_directories(out);
-    if (fs::exists(checkpoint_path))
-      throw UsageError("'" + out.string() + "' already holds a run (checkpoint.bin); use --resume or another --out");
-    std::ofstream(out / "config.json") << run::to_json(cfg);
+    run::write_text_atomic(out / "config.json", run::to_json(cfg));
   }
 
   auto save_checkpoint = [&] {
@@ -177,10 +241,13 @@ int drive(Algo& algo, const Config& cfg, const std::vector<int>& picture_bins,
   auto elapsed = [&] {
     return seconds_before + std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   };
-  if (!cfg.resume) {
+  if (!resuming) {
     std::fprintf(stderr, "miqd-run: %s on %s, %zu random teams, then %zu iterations of %zu\n",
                  cfg.algo.c_str(), cfg.task.c_str(), cfg.init_teams, cfg.iterations, cfg.batch);
     rows.push_back(run::to_row(algo.initialise(), elapsed()));
+    // From here on a kill at any moment leaves a checkpoint to resume from.
+    save_checkpoint();
+    run::write_metrics_csv(out / "metrics.csv", rows);
   }
   // The bar covers this session's iterations (so that its ETA is right after a resume).
   const std::size_t first = algo.iteration();
@@ -193,7 +260,7 @@ int drive(Algo& algo, const Config& cfg, const std::vector<int>& picture_bins,
            miqd::io::progress_fields({{"qd", m.qd_score}, {"cov", m.coverage}, {"max", m.max_fitness}});
   };
   progress.update(0, fields());
-  while (algo.iteration() < cfg.iterations) {
+  while (algo.iteration() < cfg.iterations && g_stop_signal == 0) {
     rows.push_back(run::to_row(algo.step(), elapsed()));
     progress.update(algo.iteration() - first, fields());
     if (cfg.checkpoint_every && algo.iteration() % cfg.checkpoint_every == 0) {
@@ -204,6 +271,14 @@ int drive(Algo& algo, const Config& cfg, const std::vector<int>& picture_bins,
   progress.finish(fields());
   save_checkpoint();
   write_pictures();
+  if (const int sig = g_stop_signal; sig != 0 && algo.iteration() < cfg.iterations) {
+    std::fprintf(stderr,
+                 "miqd-run: stopped by %s after iteration %zu of %zu; checkpoint written to %s\n"
+                 "continue with:\n  %s\n",
+                 sig == SIGINT ? "SIGINT" : "SIGTERM", algo.iteration(), cfg.iterations,
+                 checkpoint_path.c_str(), resume_with.c_str());
+    return 128 + sig;
+  }
   const auto m = algo.metrics();
   std::printf("done: %zu iterations, %zu evaluations, QD-score %.6g, coverage %.4f, max fitness %.6g\n",
               algo.iteration(), algo.evaluations(), m.qd_score, m.coverage, m.max_fitness);
@@ -213,7 +288,8 @@ int drive(Algo& algo, const Config& cfg, const std::vector<int>& picture_bins,
 }
 
 template <class Env>
-int run_task(const Config& cfg, Env env, const std::vector<std::string>& axis_names) {
+int run_task(const Config& cfg, Env env, const std::vector<std::string>& axis_names,
+             const std::string& resume_with) {
   const std::size_t dims = env.feature_size();
   const auto shape = run::parse_archive(cfg.archive, dims);
   miqd::algorithm::LoopParams params;
@@ -227,7 +303,7 @@ int run_task(const Config& cfg, Env env, const std::vector<std::string>& axis_na
   return run::with_archive(shape, dims, cfg.seed, [&](auto archive, const std::vector<int>& bins) {
     return run::with_algorithm(cfg.algo, params, std::move(env), std::move(archive),
                                run::EmitterSettings{},
-                               [&](auto& algo) { return drive(algo, cfg, bins, axis_names); });
+                               [&](auto& algo) { return drive(algo, cfg, bins, axis_names, resume_with); });
   });
 }
 
@@ -235,17 +311,24 @@ int run_task(const Config& cfg, Env env, const std::vector<std::string>& axis_na
 
 int main(int argc, char** argv) {
   try {
-    bool list = false, help = false;
-    const Config cfg = parse(argc, argv, list, help);
+    bool list = false, help = false, force = false;
+    const Config cfg = parse(argc, argv, list, help, force);
     if (help) { print_help(); return 0; }
     if (list) {
       std::printf("tasks: %s\nalgorithms: %s\n", joined(task_list()).c_str(), joined(kAlgorithms).c_str());
       return 0;
     }
+    // Before any work: the folder exists, is writable, is ours alone until we exit, and
+    // holds nothing a fresh start would overwrite.
+    const run::OutputFolder folder(cfg.out, cfg.resume ? run::FolderMode::resume
+                                            : force    ? run::FolderMode::force
+                                                       : run::FolderMode::fresh);
+    install_stop_handlers();
+    const std::string resume_with = resume_command(argc, argv);
     if (cfg.task == kCheapTask) {
       miqd::env::CoopPointParams p;
       p.episode_length = cfg.episode_length;
-      return run_task(cfg, miqd::env::CoopPoint(p), {"mean x0", "mean x1"});
+      return run_task(cfg, miqd::env::CoopPoint(p), {"mean x0", "mean x1"}, resume_with);
     }
 #ifdef MIQD_HAS_MUJOCO
     miqd::env::mujoco::TaskOptions options;
@@ -253,10 +336,13 @@ int main(int argc, char** argv) {
     auto env = miqd::env::mujoco::make_task(cfg.task, options);
     std::vector<std::string> feet;
     for (std::size_t k = 0; k < env.feature_size(); ++k) feet.push_back("foot " + std::to_string(k) + " contact");
-    return run_task(cfg, std::move(env), feet);
+    return run_task(cfg, std::move(env), feet, resume_with);
 #else
     throw UsageError("this build has no MuJoCo; only --task coop-point is available");
 #endif
+  } catch (const run::FolderError& e) {
+    std::fprintf(stderr, "miqd-run: %s\n", e.what());
+    return 1;
   } catch (const UsageError& e) {
     std::fprintf(stderr, "miqd-run: %s\n(try --help)\n", e.what());
     return 2;

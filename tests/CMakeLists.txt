@@ -65,4 +65,11 @@ if(MIQD_BUILD_EXAMPLES)
         -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/miqd_run_${algo}
         -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_miqd_run.cmake)
   endforeach()
+  # Faults and bad input (docs/pages/reliability.md): an unwritable or busy --out, kill -9
+  # and signals mid-run, special files in place of checkpoints, bad config values.
+  foreach(group folder lock kill signals config)
+    add_test(NAME miqd_run_${group}
+      COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/consumer/miqd_run_faults.sh ${group}
+        $<TARGET_FILE:miqd-run> ${CMAKE_CURRENT_BINARY_DIR}/miqd_run_${group})
+  endforeach()
 endif()

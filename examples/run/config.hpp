@@ -2,14 +2,19 @@
 // them, with validation that says what is accepted.
 #pragma once
 
+#include <algorithm>
 #include <charconv>
 #include <cstdint>
+#include <cstdio>
 #include <fstream>
+#include <iterator>
+#include <limits>
 #include <map>
 #include <sstream>
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <thread>
 #include <vector>
 
 #ifdef MIQD_EXAMPLES_HAVE_JSON
@@ -41,6 +46,13 @@ struct Config {
   bool resume = false;
 };
 
+/// The most worker threads --threads accepts: 4 per hardware thread (at least 4). More
+/// only contend; far more exhaust the process's thread limit.
+inline std::size_t max_threads() {
+  const std::size_t hw = std::thread::hardware_concurrency();
+  return 4 * std::max<std::size_t>(hw, 1);
+}
+
 /// The keys accepted in a config file and as --flags, in help order.
 inline const std::vector<std::pair<std::string, std::string>>& keys() {
   static const std::vector<std::pair<std::string, std::string>> k = {
@@ -51,79 +63,132 @@ inline const std::vector<std::pair<std::string, std::string>>& keys() {
       {"batch", "offspring evaluated per iteration"},
       {"init-teams", "random teams evaluated to initialise the archive"},
       {"episode-length", "control steps per episode"},
-      {"threads", "worker threads for evaluation and policy-gradient variation"},
+      {"threads", "worker threads for evaluation and policy-gradient variation (at most 4 per\n"
+                  "                       hardware thread: " + std::to_string(max_threads()) + " here)"},
       {"archive", "archive shape: grid:AxB[x...] or cvt:N"},
       {"out", "output folder"},
-      {"checkpoint-every", "iterations between checkpoints (0: only at the end)"},
+      {"checkpoint-every", "iterations between checkpoints (0: only after initialisation and at the end)"},
   };
   return k;
 }
 
-inline std::size_t parse_count(const std::string& key, const std::string& v, std::size_t min) {
+/// `what` names the value in messages: "--seed", or "--config 'f.json': key 'seed'".
+inline std::size_t parse_count(const std::string& what, const std::string& v, std::size_t min,
+                               std::size_t max = std::numeric_limits<std::size_t>::max()) {
   std::size_t x = 0;
   const auto* end = v.data() + v.size();
   auto [p, ec] = std::from_chars(v.data(), end, x);
-  if (ec != std::errc() || p != end || x < min) {
-    throw UsageError("--" + key + ": expected an integer >= " + std::to_string(min) + ", got '" +
-                     v + "'");
+  if (ec != std::errc() || p != end || x < min || x > max) {
+    throw UsageError(what + ": expected an integer >= " + std::to_string(min) +
+                     (max == std::numeric_limits<std::size_t>::max() ? std::string()
+                                                                      : " and <= " + std::to_string(max)) +
+                     ", got '" + v + "'");
   }
   return x;
 }
 
-/// Sets one key from its text value; unknown keys and bad values are refused.
-inline void set(Config& c, const std::string& key, const std::string& v) {
-  if (key == "task") c.task = v;
-  else if (key == "algo") c.algo = v;
-  else if (key == "seed") c.seed = parse_count(key, v, 0);
-  else if (key == "iterations") c.iterations = parse_count(key, v, 0);
-  else if (key == "batch") c.batch = parse_count(key, v, 1);
-  else if (key == "init-teams") c.init_teams = parse_count(key, v, 1);
-  else if (key == "episode-length") c.episode_length = parse_count(key, v, 1);
-  else if (key == "threads") c.threads = parse_count(key, v, 1);
-  else if (key == "archive") c.archive = v;
-  else if (key == "out") c.out = v;
-  else if (key == "checkpoint-every") c.checkpoint_every = parse_count(key, v, 0);
+/// Sets one key from its text value; unknown keys and bad values are refused. `what` names
+/// where the value came from in messages (default: the flag "--key").
+inline void set(Config& c, const std::string& key, const std::string& v, std::string what = {}) {
+  if (what.empty()) what = "--" + key;
+  auto nonempty = [&] {
+    if (v.empty()) throw UsageError(what + ": must not be empty");
+    return v;
+  };
+  if (key == "task") c.task = nonempty();
+  else if (key == "algo") c.algo = nonempty();
+  else if (key == "seed") c.seed = parse_count(what, v, 0);
+  else if (key == "iterations") c.iterations = parse_count(what, v, 0);
+  else if (key == "batch") c.batch = parse_count(what, v, 1);
+  else if (key == "init-teams") c.init_teams = parse_count(what, v, 1);
+  else if (key == "episode-length") c.episode_length = parse_count(what, v, 1);
+  else if (key == "threads") c.threads = parse_count(what, v, 1, max_threads());
+  else if (key == "archive") c.archive = nonempty();
+  else if (key == "out") c.out = nonempty();
+  else if (key == "checkpoint-every") c.checkpoint_every = parse_count(what, v, 0);
   else {
     std::string accepted;
     for (const auto& [k, _] : keys()) accepted += " " + k;
-    throw UsageError("unknown key '" + key + "'; accepted:" + accepted);
+    throw UsageError((what == "--" + key ? "unknown flag '" + what + "'" : what + ": unknown key '" + key + "'") +
+                     "; accepted:" + accepted);
   }
 }
 
-/// Reads a JSON object of the same keys (values as strings or numbers).
+/// Reads a JSON object of the same keys (values as strings or unsigned integers; "resume"
+/// as true or false). The whole file must be that one object, each key once.
 inline void load_file(Config& c, const std::string& path) {
-  std::ifstream in(path);
+  std::ifstream in(path, std::ios::binary);
   if (!in) throw UsageError("--config: cannot open '" + path + "'");
+  const std::string where = "--config '" + path + "'";
 #ifdef MIQD_EXAMPLES_HAVE_JSON
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  // nlohmann::json keeps the last of repeated keys silently; the callback sees each key of
+  // the top-level object as it is read.
+  std::vector<std::string> seen;
+  std::string duplicate;
+  auto on_event = [&](int depth, nlohmann::json::parse_event_t event, nlohmann::json& parsed) {
+    if (depth == 1 && event == nlohmann::json::parse_event_t::key) {
+      const auto key = parsed.get<std::string>();
+      if (std::find(seen.begin(), seen.end(), key) != seen.end() && duplicate.empty()) duplicate = key;
+      seen.push_back(key);
+    }
+    return true;
+  };
   nlohmann::json j;
   try {
-    in >> j;
+    // parse() of the whole text, unlike `in >> j`, refuses anything after the object.
+    j = nlohmann::json::parse(text, on_event);
   } catch (const std::exception& e) {
-    throw UsageError("--config: '" + path + "' is not valid JSON: " + e.what());
+    throw UsageError(where + ": not valid JSON (one object expected, nothing after it): " + e.what());
   }
-  if (!j.is_object()) throw UsageError("--config: '" + path + "' must hold a JSON object");
+  if (!j.is_object()) throw UsageError(where + ": must hold a JSON object");
+  if (!duplicate.empty()) throw UsageError(where + ": duplicate key '" + duplicate + "'");
   for (auto it = j.begin(); it != j.end(); ++it) {
     const auto& v = it.value();
-    std::string text;
-    if (v.is_string()) text = v.get<std::string>();
-    else if (v.is_number_unsigned()) text = std::to_string(v.get<std::uint64_t>());
-    else if (v.is_boolean() && it.key() == "resume") { c.resume = v.get<bool>(); continue; }
-    else throw UsageError("--config: key '" + it.key() + "' must be a string or unsigned integer");
-    set(c, it.key(), text);
+    const std::string what = where + ": key '" + it.key() + "'";
+    if (it.key() == "resume") {
+      if (!v.is_boolean()) throw UsageError(what + " must be true or false, got " + v.dump());
+      c.resume = v.get<bool>();
+      continue;
+    }
+    std::string value;
+    if (v.is_string()) value = v.get<std::string>();
+    else if (v.is_number_unsigned()) value = std::to_string(v.get<std::uint64_t>());
+    else throw UsageError(what + " must be a string or unsigned integer, got " + v.dump());
+    set(c, it.key(), value, what);
   }
 #else
-  throw UsageError("--config: this build of miqd-run has no JSON support (install nlohmann-json3-dev)");
+  (void)c;
+  throw UsageError(where + ": this build of miqd-run has no JSON support (install nlohmann-json3-dev)");
 #endif
+}
+
+/// A JSON string literal: quotes, backslashes and control characters escaped.
+inline std::string json_string(const std::string& s) {
+  std::string o = "\"";
+  for (const unsigned char ch : s) {
+    if (ch == '"' || ch == '\\') {
+      o += '\\';
+      o += static_cast<char>(ch);
+    } else if (ch < 0x20) {
+      char esc[8];
+      std::snprintf(esc, sizeof esc, "\\u%04x", ch);
+      o += esc;
+    } else {
+      o += static_cast<char>(ch);
+    }
+  }
+  return o + "\"";
 }
 
 /// Writes the resolved configuration as JSON.
 inline std::string to_json(const Config& c) {
   std::ostringstream o;
-  o << "{\n  \"task\": \"" << c.task << "\",\n  \"algo\": \"" << c.algo << "\",\n  \"seed\": "
-    << c.seed << ",\n  \"iterations\": " << c.iterations << ",\n  \"batch\": " << c.batch
+  o << "{\n  \"task\": " << json_string(c.task) << ",\n  \"algo\": " << json_string(c.algo)
+    << ",\n  \"seed\": " << c.seed << ",\n  \"iterations\": " << c.iterations << ",\n  \"batch\": " << c.batch
     << ",\n  \"init-teams\": " << c.init_teams << ",\n  \"episode-length\": " << c.episode_length
-    << ",\n  \"threads\": " << c.threads << ",\n  \"archive\": \"" << c.archive
-    << "\",\n  \"out\": \"" << c.out << "\",\n  \"checkpoint-every\": " << c.checkpoint_every
+    << ",\n  \"threads\": " << c.threads << ",\n  \"archive\": " << json_string(c.archive)
+    << ",\n  \"out\": " << json_string(c.out) << ",\n  \"checkpoint-every\": " << c.checkpoint_every
     << "\n}\n";
   return o.str();
 }
@@ -140,11 +205,18 @@ inline ArchiveShape parse_archive(const std::string& s, std::size_t descriptor_d
   const std::string kind = s.substr(0, colon), rest = s.substr(colon + 1);
   if (kind == "cvt") {
     a.cvt = true;
-    a.cells.push_back(parse_count("archive", rest, 1));
+    a.cells.push_back(parse_count("--archive '" + s + "'", rest, 1));
   } else if (kind == "grid") {
-    std::stringstream ss(rest);
-    std::string part;
-    while (std::getline(ss, part, 'x')) a.cells.push_back(parse_count("archive", part, 1));
+    // Every 'x' separates two counts: "8x8x" or "8xx8" has an empty one.
+    std::size_t begin = 0;
+    while (true) {
+      const auto x = rest.find('x', begin);
+      const std::string part = rest.substr(begin, x == std::string::npos ? std::string::npos : x - begin);
+      if (part.empty()) fail("empty count (counts are separated by single 'x's)");
+      a.cells.push_back(parse_count("--archive '" + s + "'", part, 1));
+      if (x == std::string::npos) break;
+      begin = x + 1;
+    }
     if (a.cells.size() == 1 && descriptor_dims > 1) a.cells.assign(descriptor_dims, a.cells[0]);
     if (a.cells.size() != descriptor_dims) fail("wrong number of grid dimensions");
   } else {

@@ -3,19 +3,28 @@
 #pragma once
 
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <limits>
+#include <span>
 #include <string>
 #include <vector>
 
 #include <miqd/algorithm/qd_loop.hpp>
 #include <miqd/io/binary.hpp>
 #include <miqd/io/curves.hpp>
+#include <miqd/io/file.hpp>
 #include <miqd/io/heatmap.hpp>
 
 namespace run {
+
+/// Replaces a text file atomically (see miqd::io::write_file_atomic); throws
+/// miqd::io::IoError naming the file when any step fails.
+inline void write_text_atomic(const std::filesystem::path& path, const std::string& text) {
+  miqd::io::write_file_atomic(path, std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(text.data()),
+                                                                   text.size()));
+}
 
 /// One metrics.csv row.
 struct Row {
@@ -47,10 +56,11 @@ inline std::vector<Row> get_rows(miqd::io::BinaryReader& r) {
   return rows;
 }
 
-/// Rewrites metrics.csv from the whole history (cheap: one row per iteration).
+/// Rewrites metrics.csv from the whole history (cheap: one row per iteration), atomically:
+/// a kill at any moment leaves the previous complete file or the new one, never a truncated
+/// one.
 inline void write_metrics_csv(const std::filesystem::path& path, const std::vector<Row>& rows) {
-  std::ofstream out(path, std::ios::trunc);
-  out << "iteration,evaluations,qd_score,coverage,max_fitness,added,improved,invalid,seconds\n";
+  std::string out = "iteration,evaluations,qd_score,coverage,max_fitness,added,improved,invalid,seconds\n";
   char line[512];
   for (const auto& r : rows) {
     std::snprintf(line, sizeof line, "%llu,%llu,%.17g,%.17g,%.17g,%llu,%llu,%llu,%.3f\n",
@@ -59,9 +69,9 @@ inline void write_metrics_csv(const std::filesystem::path& path, const std::vect
                   r.max_fitness, static_cast<unsigned long long>(r.added),
                   static_cast<unsigned long long>(r.improved),
                   static_cast<unsigned long long>(r.invalid), r.seconds);
-    out << line;
+    out += line;
   }
-  if (!out) throw std::runtime_error("cannot write " + path.string());
+  write_text_atomic(path, out);
 }
 
 inline void write_curves(const std::filesystem::path& path, const std::vector<Row>& rows,

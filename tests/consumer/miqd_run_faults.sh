@@ -1,0 +1,240 @@
+#!/usr/bin/env bash
+# Faults and bad input for miqd-run, one group per ctest test (docs/pages/reliability.md
+# lists them):
+#   folder   unwritable --out refused before any work; run files of another run (or someone
+#            else's) refused without --resume/--force; a directory or FIFO as checkpoint.bin;
+#            a resume from .prev keeps .prev
+#   lock     a second miqd-run on the same folder names the holder's pid and exits non-zero
+#   kill     kill -9 at many moments leaves a valid checkpoint and a metrics.csv that is a
+#            prefix of the uninterrupted run's, and --resume then ends exactly as that run
+#   signals  SIGTERM / SIGINT: checkpoint, resume hint, exit 143 / 130, exact resume; a
+#            second signal exits at once
+#   config   config file and flag values refused with a message naming the key or flag
+# usage: miqd_run_faults.sh GROUP MIQD_RUN WORK_DIR
+set -uo pipefail
+group=$1 run=$2 work=$3
+rm -rf "$work" && mkdir -p "$work" || exit 1
+common=(--task coop-point --algo map-elites --seed 3 --batch 8 --init-teams 16 --episode-length 30
+        --archive grid:8x8 --threads 2)
+failures=0
+
+fail() { echo "FAIL: $*" >&2; failures=$((failures + 1)); }
+# The metric rows without the wall-clock column, which differs between runs.
+rows() { sed 's/,[^,]*$//' "$1"; }
+# expect_refusal NAME RC_WANTED PATTERN -- ARGS...: runs miqd-run, which must exit with
+# RC_WANTED ("nonzero" for any failure) within 30 s, print PATTERN and start no work.
+expect_refusal() {
+  local name=$1 want=$2 pattern=$3
+  shift 4
+  local err rc
+  err=$(timeout 30 "$run" "$@" 2>&1 >/dev/null)
+  rc=$?
+  if [[ $rc == 124 ]]; then fail "$name: miqd-run hung"; return; fi
+  if [[ $want == nonzero && $rc == 0 ]] || [[ $want != nonzero && $rc != "$want" ]]; then
+    fail "$name: exit code $rc, wanted $want; stderr: $err"
+  fi
+  if ! grep -qF -- "$pattern" <<<"$err"; then fail "$name: message lacks '$pattern': $err"; fi
+  if grep -q "random teams" <<<"$err"; then fail "$name: work started before the refusal: $err"; fi
+}
+# Waits (up to 30 s) until FILE exists and is not empty.
+wait_for() {
+  for _ in $(seq 300); do [[ -s $1 ]] && return 0; sleep 0.1; done
+  fail "timed out waiting for $1"
+  return 1
+}
+
+case $group in
+folder)
+  # 1. Unwritable --out: as root only a file system that refuses everyone shows it (/proc).
+  expect_refusal "read-only /proc folder" 1 "--out '/proc/1' is not writable" -- \
+    "${common[@]}" --iterations 100000 --out /proc/1
+  touch "$work/plain-file"
+  expect_refusal "parent is a file" 1 "$work/plain-file/run" -- "${common[@]}" --out "$work/plain-file/run"
+  expect_refusal "--out is a file" 1 "--out '$work/plain-file' is a file" -- "${common[@]}" --out "$work/plain-file"
+  if [[ $(id -u) == 0 ]]; then
+    echo "skipped: chmod 0555 folder (root writes into it anyway)"
+  else
+    mkdir -p "$work/ro" && chmod 0555 "$work/ro"
+    expect_refusal "chmod 0555 folder" 1 "--out '$work/ro' is not writable" -- \
+      "${common[@]}" --iterations 100000 --out "$work/ro"
+    chmod 0755 "$work/ro"
+  fi
+
+  # 6. Any run file, not only checkpoint.bin, means: refuse without --resume or --force.
+  mkdir -p "$work/prev-only" "$work/foreign"
+  printf 'not ours\n' >"$work/prev-only/checkpoint.bin.prev"
+  printf '{"mine": 1}\n' >"$work/foreign/config.json"
+  printf 'a,b\n1,2\n' >"$work/foreign/metrics.csv"
+  expect_refusal "checkpoint.bin.prev only" 2 "checkpoint.bin.prev" -- \
+    "${common[@]}" --iterations 2 --out "$work/prev-only"
+  expect_refusal "foreign config.json" 2 "--force" -- "${common[@]}" --iterations 2 --out "$work/foreign"
+  grep -q mine "$work/foreign/config.json" || fail "a refused start changed config.json"
+  expect_refusal "--force with --resume" 2 "--force and --resume" -- \
+    "${common[@]}" --out "$work/foreign" --force --resume
+  "$run" "${common[@]}" --iterations 2 --out "$work/foreign" --force >/dev/null 2>&1 || fail "--force run failed"
+  grep -q mine "$work/foreign/config.json" && fail "--force kept the old config.json"
+  [[ $("$run" --help) == *--force* ]] || fail "--help does not document --force"
+
+  # 8 and 7. Reference run, and a run split at 6 whose checkpoint.bin is then damaged.
+  "$run" "${common[@]}" --iterations 9 --checkpoint-every 3 --out "$work/ref" >/dev/null 2>&1 || fail "reference run failed"
+  split() {
+    rm -rf "$work/$1"
+    "$run" "${common[@]}" --iterations 6 --checkpoint-every 3 --out "$work/$1" >/dev/null 2>&1 || fail "split run $1 failed"
+    rm -f "$work/$1/checkpoint.bin"
+  }
+  split dir && mkdir "$work/dir/checkpoint.bin"
+  expect_refusal "checkpoint.bin is a directory" 1 "$work/dir/checkpoint.bin' is a directory" -- \
+    "${common[@]}" --iterations 9 --checkpoint-every 3 --out "$work/dir" --resume
+  split fifo && mkfifo "$work/fifo/checkpoint.bin"
+  err=$(timeout 60 "$run" "${common[@]}" --iterations 9 --checkpoint-every 3 --out "$work/fifo" --resume 2>&1 >/dev/null)
+  rc=$?
+  [[ $rc == 0 ]] || fail "resume past a FIFO checkpoint.bin: exit $rc: $err"
+  grep -q "not a regular file (a FIFO)" <<<"$err" || fail "the FIFO fallback was not reported: $err"
+  [[ -f $work/fifo/checkpoint.bin ]] || fail "the FIFO was not replaced by a checkpoint"
+  [[ $(rows "$work/fifo/metrics.csv") == "$(rows "$work/ref/metrics.csv")" ]] || fail "resume past a FIFO is not exact"
+  # 7. Damaged checkpoint.bin, resume from .prev (iteration 3) and write one checkpoint only:
+  # the good .prev must survive it.
+  split damaged && printf 'garbage' >"$work/damaged/checkpoint.bin"
+  good=$(sha256sum <"$work/damaged/checkpoint.bin.prev")
+  "$run" "${common[@]}" --iterations 4 --checkpoint-every 0 --out "$work/damaged" --resume >/dev/null 2>&1 ||
+    fail "resume from .prev failed"
+  [[ $(sha256sum <"$work/damaged/checkpoint.bin.prev") == "$good" ]] ||
+    fail "the first checkpoint after a fallback rotated the damaged file into .prev"
+  ;;
+
+lock)
+  "$run" "${common[@]}" --iterations 100000000 --checkpoint-every 0 --out "$work/busy" >"$work/first.log" 2>&1 &
+  first=$!
+  if wait_for "$work/busy/miqd-run.lock"; then
+    expect_refusal "second miqd-run, --resume" 1 "in use by another miqd-run (pid $first" -- \
+      "${common[@]}" --out "$work/busy" --resume
+    expect_refusal "second miqd-run, --force" 1 "pid $first" -- "${common[@]}" --out "$work/busy" --force
+  fi
+  kill -KILL "$first"
+  wait "$first" 2>/dev/null
+  # The kernel dropped the dead holder's lock: its stale lock file does not block a resume.
+  "$run" "${common[@]}" --iterations 3 --out "$work/busy" --resume >/dev/null 2>&1 ||
+    fail "a stale lock file blocked --resume"
+  # Any holder of the lock, e.g. util-linux flock(1).
+  if command -v flock >/dev/null; then
+    flock "$work/busy/miqd-run.lock" sleep 20 &
+    holder=$!
+    sleep 0.5
+    expect_refusal "lock held by flock(1)" 1 "is in use by another miqd-run" -- \
+      "${common[@]}" --out "$work/busy" --resume
+    kill "$holder"
+    wait "$holder" 2>/dev/null
+  fi
+  ;;
+
+kill)
+  args=("${common[@]}" --iterations 200 --checkpoint-every 1)
+  "$run" "${args[@]}" --out "$work/ref" >/dev/null 2>&1 || fail "reference run failed"
+  reference=$(rows "$work/ref/metrics.csv")
+  # Watches metrics.csv while a run rewrites it at every iteration: every read is a prefix.
+  "$run" "${args[@]}" --out "$work/watched" >/dev/null 2>&1 &
+  pid=$!
+  reads=0
+  while kill -0 "$pid" 2>/dev/null; do
+    if snapshot=$(cat "$work/watched/metrics.csv" 2>/dev/null); then
+      reads=$((reads + 1))
+      if [[ -z $snapshot || $reference != "$(sed 's/,[^,]*$//' <<<"$snapshot")"* ]]; then
+        fail "metrics.csv read during the run is not a prefix of the complete one (${#snapshot} bytes)"
+        break
+      fi
+    fi
+  done
+  wait "$pid" || fail "watched run failed"
+  echo "read metrics.csv $reads times during the run"
+  for delay in 0.05 0.2 0.5 0.9 1.4 2.0; do
+    out="$work/killed-$delay"
+    "$run" "${args[@]}" --out "$out" >/dev/null 2>&1 &
+    pid=$!
+    sleep "$delay"
+    kill -KILL "$pid"
+    wait "$pid" 2>/dev/null
+    if [[ -e $out/metrics.csv ]]; then
+      got=$(rows "$out/metrics.csv")
+      [[ -n $got && $reference == "$got"* ]] || fail "kill -9 after ${delay}s: metrics.csv is not a prefix (${#got} bytes)"
+    fi
+    "$run" "${args[@]}" --out "$out" --resume >/dev/null 2>"$out.err" || fail "resume after kill -9 at ${delay}s: $(cat "$out.err")"
+    [[ $(rows "$out/metrics.csv") == "$reference" ]] || fail "kill -9 at ${delay}s then --resume is not exact"
+  done
+  ;;
+
+signals)
+  # Iterations of about a tenth of a second, so that a signal lands inside one.
+  slow=(--task coop-point --algo map-elites --seed 5 --batch 300 --init-teams 16 --episode-length 100
+        --archive grid:8x8 --threads 2)
+  for sig in TERM INT; do
+    want=$([[ $sig == TERM ]] && echo 143 || echo 130)
+    out="$work/$sig"
+    "$run" "${slow[@]}" --iterations 100000 --checkpoint-every 0 --out "$out" >/dev/null 2>"$out.err" &
+    pid=$!
+    wait_for "$out/metrics.csv" && sleep 1
+    kill -"$sig" "$pid"
+    wait "$pid"
+    rc=$?
+    [[ $rc == "$want" ]] || fail "SIG$sig: exit code $rc, wanted $want: $(tail -3 "$out.err")"
+    grep -q -- "--out $out --resume" "$out.err" || fail "SIG$sig: no resume command printed: $(tail -3 "$out.err")"
+    stopped=$(tail -1 "$out/metrics.csv" | cut -d, -f1)
+    [[ $stopped -gt 0 ]] || fail "SIG$sig: metrics.csv ends at iteration '$stopped'"
+    # The checkpoint holds every iteration done: resuming to two more equals a run of as many.
+    "$run" "${slow[@]}" --iterations $((stopped + 2)) --out "$out" --resume >/dev/null 2>&1 || fail "SIG$sig: resume failed"
+    "$run" "${slow[@]}" --iterations $((stopped + 2)) --out "$out-ref" >/dev/null 2>&1 || fail "SIG$sig: reference run failed"
+    [[ $(rows "$out/metrics.csv") == "$(rows "$out-ref/metrics.csv")" ]] || fail "SIG$sig: resume is not exact"
+  done
+  # A second signal: out at once, whatever the iteration is doing (here: a long one).
+  out="$work/twice"
+  long=(--task coop-point --algo map-elites --seed 5 --batch 6000 --init-teams 16 --episode-length 200
+        --archive grid:8x8 --threads 2)
+  "$run" "${long[@]}" --iterations 100000 --checkpoint-every 1 --out "$out" >/dev/null 2>"$out.err" &
+  pid=$!
+  wait_for "$out/metrics.csv" && sleep 0.5
+  kill -TERM "$pid"
+  sleep 0.2
+  start=$(date +%s%N)
+  kill -TERM "$pid"
+  wait "$pid"
+  rc=$?
+  ms=$((($(date +%s%N) - start) / 1000000))
+  [[ $rc == 143 ]] || fail "second SIGTERM: exit code $rc, wanted 143"
+  [[ $ms -lt 1000 ]] || fail "second SIGTERM: took $ms ms to exit"
+  "$run" "${long[@]}" --iterations 1 --out "$out" --resume >/dev/null 2>&1 || fail "resume after a second signal failed"
+  ;;
+
+config)
+  expect_refusal "--threads too many" 2 "--threads" -- "${common[@]}" --threads 100000 --out "$work/t"
+  expect_refusal "--out empty" 2 "--out" -- "${common[@]}" --out ""
+  expect_refusal "grid trailing x" 2 "--archive 'grid:8x8x'" -- "${common[@]}" --archive grid:8x8x --out "$work/g"
+  expect_refusal "grid empty count" 2 "--archive 'grid:8xx8'" -- "${common[@]}" --archive grid:8xx8 --out "$work/g"
+  if "$run" --config /dev/null 2>&1 | grep -q "no JSON support"; then
+    echo "skipped: config file cases (this miqd-run has no JSON support)"
+  else
+    printf '{"seed": 1}\n{"seed": 2}\n' >"$work/trailing.json"
+    expect_refusal "config trailing garbage" 2 "trailing.json" -- --config "$work/trailing.json" --out "$work/c"
+    printf '{"seed": 1, "batch": 4, "seed": 2}\n' >"$work/dup.json"
+    expect_refusal "config duplicate key" 2 "duplicate key 'seed'" -- --config "$work/dup.json" --out "$work/c"
+    printf '{"resume": "yes"}\n' >"$work/resume.json"
+    expect_refusal "config resume string" 2 "key 'resume' must be true or false" -- \
+      --config "$work/resume.json" --out "$work/c"
+    printf '{"threads": 100000}\n' >"$work/threads.json"
+    expect_refusal "config threads" 2 "key 'threads'" -- --config "$work/threads.json" --out "$work/c"
+    printf '{"bogus": 1}\n' >"$work/bogus.json"
+    expect_refusal "config unknown key" 2 "unknown key 'bogus'" -- --config "$work/bogus.json" --out "$work/c"
+    # config.json is valid JSON even for an --out with quotes and backslashes, and reads back.
+    odd="$work/odd \"name\" \\ here"
+    "$run" "${common[@]}" --iterations 1 --out "$odd" >/dev/null 2>&1 || fail "run in an odd folder name failed"
+    "$run" --config "$odd/config.json" --out "$work/again" --iterations 1 >/dev/null 2>&1 ||
+      fail "config.json does not read back as a config file: $(cat "$odd/config.json")"
+  fi
+  ;;
+
+*) echo "unknown group '$group'" >&2; exit 2 ;;
+esac
+
+if ((failures)); then
+  echo "$group: $failures failure(s)" >&2
+  exit 1
+fi
+echo "$group: all checks passed"
