@@ -13,6 +13,9 @@
 // valid: every file is replaced atomically).
 #include <chrono>
 #include <csignal>
+#include <new>
+#include <stdexcept>
+#include <system_error>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -46,6 +49,23 @@ const std::vector<std::string>& kAlgorithms = run::algorithm_names();
 // reads it between iterations. The process-wide flag lives here, in the program, not in the
 // library: a signal is the program's business.
 volatile std::sig_atomic_t g_stop_signal = 0;
+
+// What the program is doing, for the message when memory or threads run out there: the
+// exception itself (std::bad_alloc) says nothing about which flag made it too big.
+const char* g_doing = "starting";
+
+/// MemAvailable from /proc/meminfo, in words, or "unknown".
+std::string memory_available() {
+  std::FILE* f = std::fopen("/proc/meminfo", "r");
+  if (f == nullptr) return "unknown";
+  char line[256];
+  std::string found = "unknown";
+  unsigned long long kb = 0;
+  while (std::fgets(line, sizeof line, f) != nullptr)
+    if (std::sscanf(line, "MemAvailable: %llu kB", &kb) == 1) found = std::to_string(kb * 1024) + " bytes";
+  (void)std::fclose(f);
+  return found;
+}
 
 extern "C" void on_stop_signal(int sig) {
   // Async-signal-safe only: a second signal ends the process at once. Every file in the
@@ -244,6 +264,7 @@ int drive(Algo& algo, const Config& cfg, const std::vector<int>& picture_bins,
   if (!resuming) {
     std::fprintf(stderr, "miqd-run: %s on %s, %zu random teams, then %zu iterations of %zu\n",
                  cfg.algo.c_str(), cfg.task.c_str(), cfg.init_teams, cfg.iterations, cfg.batch);
+    g_doing = "initialising the archive with --init-teams random teams";
     rows.push_back(run::to_row(algo.initialise(), elapsed()));
     // From here on a kill at any moment leaves a checkpoint to resume from.
     save_checkpoint();
@@ -260,6 +281,7 @@ int drive(Algo& algo, const Config& cfg, const std::vector<int>& picture_bins,
            miqd::io::progress_fields({{"qd", m.qd_score}, {"cov", m.coverage}, {"max", m.max_fitness}});
   };
   progress.update(0, fields());
+  g_doing = "running iterations (--batch teams each, on --threads workers)";
   while (algo.iteration() < cfg.iterations && g_stop_signal == 0) {
     rows.push_back(run::to_row(algo.step(), elapsed()));
     progress.update(algo.iteration() - first, fields());
@@ -300,6 +322,7 @@ int run_task(const Config& cfg, Env env, const std::vector<std::string>& axis_na
   params.fitness_offset = fitness_offset(cfg);
   params.rollout.episode_length = cfg.episode_length;
 
+  g_doing = "building the archive (--archive) and the algorithm (--batch, --threads)";
   return run::with_archive(shape, dims, cfg.seed, [&](auto archive, const std::vector<int>& bins) {
     return run::with_algorithm(cfg.algo, params, std::move(env), std::move(archive),
                                run::EmitterSettings{},
@@ -331,6 +354,7 @@ int main(int argc, char** argv) {
       return run_task(cfg, miqd::env::CoopPoint(p), {"mean x0", "mean x1"}, resume_with);
     }
 #ifdef MIQD_HAS_MUJOCO
+    g_doing = "building the task (--task)";
     miqd::env::mujoco::TaskOptions options;
     options.episode_length = cfg.episode_length;
     auto env = miqd::env::mujoco::make_task(cfg.task, options);
@@ -346,6 +370,18 @@ int main(int argc, char** argv) {
   } catch (const UsageError& e) {
     std::fprintf(stderr, "miqd-run: %s\n(try --help)\n", e.what());
     return 2;
+  } catch (const std::bad_alloc&) {
+    std::fprintf(stderr,
+                 "miqd-run: out of memory while %s; the machine has %s available (MemAvailable); "
+                 "choose smaller values for those flags\n",
+                 g_doing, memory_available().c_str());
+    return 1;
+  } catch (const std::length_error& e) {
+    std::fprintf(stderr, "miqd-run: a size too large to allocate while %s (%s)\n", g_doing, e.what());
+    return 1;
+  } catch (const std::system_error& e) {
+    std::fprintf(stderr, "miqd-run: error while %s: %s\n", g_doing, e.what());
+    return 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "miqd-run: error: %s\n", e.what());
     return 1;

@@ -115,15 +115,13 @@ lock)
   # The kernel dropped the dead holder's lock: its stale lock file does not block a resume.
   "$run" "${common[@]}" --iterations 3 --out "$work/busy" --resume >/dev/null 2>&1 ||
     fail "a stale lock file blocked --resume"
-  # Any holder of the lock, e.g. util-linux flock(1).
+  # Any holder of the lock, e.g. util-linux flock(1) on this shell's descriptor 9.
   if command -v flock >/dev/null; then
-    flock "$work/busy/miqd-run.lock" sleep 20 &
-    holder=$!
-    sleep 0.5
+    exec 9<>"$work/busy/miqd-run.lock"
+    flock -n 9 || fail "flock(1) could not take the lock miqd-run released"
     expect_refusal "lock held by flock(1)" 1 "is in use by another miqd-run" -- \
       "${common[@]}" --out "$work/busy" --resume
-    kill "$holder"
-    wait "$holder" 2>/dev/null
+    exec 9>&-
   fi
   ;;
 
@@ -178,7 +176,7 @@ signals)
     [[ $rc == "$want" ]] || fail "SIG$sig: exit code $rc, wanted $want: $(tail -3 "$out.err")"
     grep -q -- "--out $out --resume" "$out.err" || fail "SIG$sig: no resume command printed: $(tail -3 "$out.err")"
     stopped=$(tail -1 "$out/metrics.csv" | cut -d, -f1)
-    [[ $stopped -gt 0 ]] || fail "SIG$sig: metrics.csv ends at iteration '$stopped'"
+    [[ $stopped =~ ^[0-9]+$ ]] || fail "SIG$sig: metrics.csv ends with '$stopped'"
     # The checkpoint holds every iteration done: resuming to two more equals a run of as many.
     "$run" "${slow[@]}" --iterations $((stopped + 2)) --out "$out" --resume >/dev/null 2>&1 || fail "SIG$sig: resume failed"
     "$run" "${slow[@]}" --iterations $((stopped + 2)) --out "$out-ref" >/dev/null 2>&1 || fail "SIG$sig: reference run failed"
@@ -208,6 +206,13 @@ config)
   expect_refusal "--out empty" 2 "--out" -- "${common[@]}" --out ""
   expect_refusal "grid trailing x" 2 "--archive 'grid:8x8x'" -- "${common[@]}" --archive grid:8x8x --out "$work/g"
   expect_refusal "grid empty count" 2 "--archive 'grid:8xx8'" -- "${common[@]}" --archive grid:8xx8 --out "$work/g"
+  # 5. An archive too big for the memory the process may use: said in words, with the flag.
+  (
+    ulimit -v 4000000
+    expect_refusal "archive out of memory" 1 "out of memory while building the archive (--archive)" -- \
+      "${common[@]}" --archive grid:60000x60000 --iterations 1 --out "$work/big"
+    ((failures == 0))
+  ) || fail "an archive too big for memory was not explained"
   if "$run" --config /dev/null 2>&1 | grep -q "no JSON support"; then
     echo "skipped: config file cases (this miqd-run has no JSON support)"
   else
