@@ -12,6 +12,7 @@
 #include <utility>
 #include <vector>
 
+#include <miqd/algorithm/dcg_map_elites.hpp>
 #include <miqd/algorithm/map_elites.hpp>
 #include <miqd/algorithm/miqd.hpp>
 #include <miqd/algorithm/pga_map_elites.hpp>
@@ -24,7 +25,7 @@ namespace run {
 /// The algorithm names miqd-run accepts, in the order --list shows them.
 inline const std::vector<std::string>& algorithm_names() {
   static const std::vector<std::string> names = {
-      "map-elites", "pga-me", "qd-pg", "miqd",
+      "map-elites", "pga-me", "qd-pg", "dcg-me", "miqd",
       "miqd-episode-descriptor",  // paper Figure 3: full-episode descriptors, no fragments
       "miqd-no-mi",               // paper Figure 5: no behavioural (MI) reward
       "miqd-random-policies"};    // paper Figure 6: N-hat random teams in the target (eq. 12)
@@ -34,6 +35,7 @@ inline const std::vector<std::string>& algorithm_names() {
 /// Emitter hyper-parameters of the gradient algorithms; the library's defaults unless set.
 struct EmitterSettings {
   miqd::algorithm::PgEmitterParams pg{};      ///< PGA-ME's PG emitter and both QD-PG emitters
+  miqd::algorithm::DcgEmitterParams dcg{};    ///< DCG-ME's gradient emitter
   miqd::algorithm::MiqdEmitterParams miqd{};  ///< MIQD's gradient emitter
   miqd::descriptor::FragmentParams fragments{};  ///< MIQD's fragment window K
   std::size_t target_teams = 3;               ///< MIQD's N_K nearest (or N-hat random) target teams
@@ -66,6 +68,18 @@ int with_algorithm(const std::string& name, const miqd::algorithm::LoopParams& p
   if (name == "qd-pg") {
     alg::QdPgMA<Env, Archive> algo(params, std::move(env), std::move(archive),
                                    alg::qd_pg_emitters(settings.pg, settings.pg));
+    return use(algo);
+  }
+  if (name == "dcg-me") {
+    // DCG-ME relabels rewards as similarity x max(r + offset, 0): unless set, the offset
+    // is the task's lowest per-step reward, the QD-score offset spread over the episode.
+    auto dcg = settings.dcg;
+    const double steps = static_cast<double>(params.rollout.episode_length);
+    if (dcg.reward_offset == 0.0 && params.fitness_offset < 0.0 && steps > 0) {
+      dcg.reward_offset = -params.fitness_offset / steps;
+    }
+    alg::DcgMapElitesMA<Env, Archive> algo(params, std::move(env), std::move(archive),
+                                           alg::dcg_me_emitters(dcg));
     return use(algo);
   }
   // MIQD and its ablations: one alias each, the gradient emitter's parts built here.

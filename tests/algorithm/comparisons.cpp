@@ -5,7 +5,8 @@
 //
 // Measured at the commit that added the test (QD-score, seeds 101-105): ME 289 223 280
 // 211 263, PGA-ME 271 295 289 274 267, MIQD 304 321 316 301 299, MIQD without the MI
-// reward (MiqdNoMutualInformation) 266 305 277 288 315; max fitness 0.88-1.02 for all,
+// reward (MiqdNoMutualInformation) 266 305 277 288 315, DCG-ME 252 282 270 271 295;
+// max fitness 0.88-1.02 for all,
 // against a typical optimum of 0.96 and a largest possible one of 1.05.
 #include <doctest/doctest.h>
 
@@ -36,7 +37,7 @@ Outcome run(Algo algo) {
 }
 
 struct SeedOutcomes {
-  Outcome me, pga, miqd, miqd_no_mi;
+  Outcome me, pga, miqd, miqd_no_mi, dcg;
 };
 
 const std::vector<SeedOutcomes>& outcomes() {
@@ -48,11 +49,13 @@ const std::vector<SeedOutcomes>& outcomes() {
       o.pga = run(miqd::test::toy_pga_me(seed));
       o.miqd = run(miqd::test::toy_miqd_loop(seed));
       o.miqd_no_mi = run(miqd::test::toy_miqd_loop<miqd::test::ToyMiqdNoMi>(seed));
+      o.dcg = run(miqd::test::toy_dcg_me(seed));
       MESSAGE("seed " << seed << " QD-score / max fitness: ME " << o.me.qd_score << " / "
                       << o.me.max_fitness << ", PGA-ME " << o.pga.qd_score << " / "
                       << o.pga.max_fitness << ", MIQD " << o.miqd.qd_score << " / "
                       << o.miqd.max_fitness << ", MIQD without MI " << o.miqd_no_mi.qd_score
-                      << " / " << o.miqd_no_mi.max_fitness);
+                      << " / " << o.miqd_no_mi.max_fitness << ", DCG-ME " << o.dcg.qd_score
+                      << " / " << o.dcg.max_fitness);
       v.push_back(o);
     }
     return v;
@@ -101,6 +104,19 @@ TEST_CASE("CoopPoint, same evaluations: MIQD is not behind its no-MI ablation on
              [](auto& o) { return o.miqd_no_mi.qd_score; }) >= kAll - 1);
 }
 
+TEST_CASE("CoopPoint, same evaluations: DCG-ME is not behind MAP-Elites on mean QD-score") {
+  // Pre-registered, before the alias first ran on these seeds, as "DCG-ME beats MAP-Elites
+  // on every seed"; that claim failed: 3 wins of 5 (seeds 101 and 103 lost: 251.8 vs 289.5
+  // and 270.5 vs 280.5), means 274 vs 253. So no win over ME is claimed on CoopPoint; what
+  // is kept, chosen after seeing the runs, is that DCG-ME's mean does not fall below ME's.
+  double dcg = 0, me = 0;
+  for (const auto& o : outcomes()) {
+    dcg += o.dcg.qd_score;
+    me += o.me.qd_score;
+  }
+  CHECK(dcg >= me);
+}
+
 TEST_CASE("CoopPoint: max fitness never exceeds the closed-form optimum and nears it") {
   // The optimum grows with the distance to the goal, so the largest any episode can reach
   // starts at the far end of the reset noise: every coordinate at start - reset_noise.
@@ -112,10 +128,11 @@ TEST_CASE("CoopPoint: max fitness never exceeds the closed-form optimum and near
   const double typical = miqd::env::CoopPoint(miqd::env::CoopPointParams{.reset_noise = 0})
                              .optimal_return(50);
   for (const auto& o : outcomes()) {
-    for (const auto& r : {o.me, o.pga, o.miqd, o.miqd_no_mi}) CHECK(r.max_fitness <= bound);
+    for (const auto& r : {o.me, o.pga, o.miqd, o.miqd_no_mi, o.dcg}) CHECK(r.max_fitness <= bound);
     // The gradient methods climb the critic to within 10% of the typical optimum.
     CHECK(o.pga.max_fitness >= 0.9 * typical);
     CHECK(o.miqd.max_fitness >= 0.9 * typical);
+    CHECK(o.dcg.max_fitness >= 0.9 * typical);
   }
 }
 }

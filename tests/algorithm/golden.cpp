@@ -69,6 +69,10 @@ TEST_CASE("golden: QdPgMA after initialise + 3 iterations") {
   check_digest(digest_of(miqd::test::toy_qd_pg_ma(kSeed)), 0x7212306fu, 0x2cc6d08bu);
 }
 
+TEST_CASE("golden: DcgMapElitesMA after initialise + 3 iterations") {
+  check_digest(digest_of(miqd::test::toy_dcg_me(kSeed)), 0xfc5b0159u, 0xb93ba2b7u);
+}
+
 TEST_CASE("golden: Miqd after initialise + 3 iterations") {
   check_digest(digest_of(miqd::test::toy_miqd_loop(kSeed)), 0x3eaea69au, 0x7f22a098u);
 }

@@ -154,6 +154,7 @@ TEST_CASE("QdLoop: the statistics account for every offspring, for every alias")
   check(miqd::test::toy_pga_me(64));
   check(miqd::test::toy_qd_pg_ma(64));
   check(miqd::test::toy_miqd_loop(64));
+  check(miqd::test::toy_dcg_me(64));
 }
 
 TEST_CASE("QdLoop: every alias runs for every batch size from 1 to 17") {
@@ -191,6 +192,10 @@ TEST_CASE("QdLoop: every alias runs for every batch size from 1 to 17") {
     return miqd::test::ToyMiqd(loop(b), CoopPoint{}, miqd::test::toy_grid(),
                                miqd_emitters(miqd::test::toy_miqd()));
   });
+  check([&](std::size_t b) {
+    return miqd::test::ToyDcg(loop(b), CoopPoint{}, miqd::test::toy_grid(),
+                              dcg_me_emitters(miqd::test::toy_dcg()));
+  });
 }
 
 TEST_CASE("QdLoop::load: a state cut inside any record leaves every alias as it was") {
@@ -205,5 +210,8 @@ TEST_CASE("QdLoop::load: a state cut inside any record leaves every alias as it 
   }
   SUBCASE("Miqd") {
     check_failed_loads_restore([](std::uint64_t s) { return miqd::test::toy_miqd_loop(s); });
+  }
+  SUBCASE("DcgMapElitesMA") {
+    check_failed_loads_restore([](std::uint64_t s) { return miqd::test::toy_dcg_me(s); });
   }
 }

@@ -25,6 +25,10 @@ run::EmitterSettings small_emitters() {
   s.pg.matd3.critic.hidden_sizes = {16, 16};
   s.pg.policy_gradient.steps = 3;
   s.pg.policy_gradient.batch_size = 32;
+  s.dcg.critic_steps = 4;
+  s.dcg.buffer_capacity = 5000;
+  s.dcg.matd3 = s.pg.matd3;
+  s.dcg.policy_gradient = s.pg.policy_gradient;
   s.miqd.critic_steps = 4;
   s.miqd.batch_size = 32;
   s.miqd.buffer_capacity = 5000;

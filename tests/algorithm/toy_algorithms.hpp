@@ -2,6 +2,7 @@
 // gradient emitters), so that tests comparing or pinning algorithms build them one way.
 #pragma once
 
+#include <miqd/algorithm/dcg_map_elites.hpp>
 #include <miqd/algorithm/map_elites.hpp>
 #include <miqd/algorithm/miqd.hpp>
 #include <miqd/algorithm/pga_map_elites.hpp>
@@ -21,6 +22,7 @@ namespace miqd::test {
 using ToyMe = algorithm::MapElitesMA<env::CoopPoint>;
 using ToyPga = algorithm::PgaMapElitesMA<env::CoopPoint>;
 using ToyQdPg = algorithm::QdPgMA<env::CoopPoint>;
+using ToyDcg = algorithm::DcgMapElitesMA<env::CoopPoint>;
 using ToyMiqd = algorithm::Miqd<env::CoopPoint>;
 using ToyMiqdEpisode = algorithm::MiqdEpisodeDescriptor<env::CoopPoint>;
 using ToyMiqdNoMi = algorithm::MiqdNoMutualInformation<env::CoopPoint>;
@@ -41,6 +43,11 @@ inline ToyQdPg toy_qd_pg_ma(std::uint64_t seed, std::size_t threads = 1,
                             env::CoopPointParams task = {}) {
   return ToyQdPg(toy_loop(seed, threads), env::CoopPoint(task), toy_grid(),
                  algorithm::qd_pg_emitters(toy_qd_pg(), toy_qd_pg()));
+}
+
+inline ToyDcg toy_dcg_me(std::uint64_t seed, std::size_t threads = 1, env::CoopPointParams task = {}) {
+  return ToyDcg(toy_loop(seed, threads), env::CoopPoint(task), toy_grid(),
+                algorithm::dcg_me_emitters(toy_dcg()));
 }
 
 // MIQD or one of its ablations (`Algo`); `mi` overrides the gradient emitter's

@@ -2,6 +2,7 @@
 // gradient emitters scaled down to the toy task (small critic, short training).
 #pragma once
 
+#include <miqd/algorithm/dcg_emitter.hpp>
 #include <miqd/algorithm/miqd_emitter.hpp>
 #include <miqd/algorithm/pg_emitter.hpp>
 #include <miqd/algorithm/qd_loop.hpp>
@@ -68,6 +69,18 @@ inline algorithm::MiqdEmitterParams toy_miqd() {
   mi.policy_gradient.batch_size = 64;
   mi.policy_gradient.learning_rate = 3e-3;
   return mi;
+}
+
+// DCG-ME's gradient emitter scaled as toy_pg(); CoopPoint's reward is at least -(s + c)
+// per coordinate and step (0.12 for 2), so that offset keeps relabelled rewards >= 0.
+inline algorithm::DcgEmitterParams toy_dcg() {
+  algorithm::DcgEmitterParams dcg;
+  dcg.critic_steps = 40;
+  dcg.buffer_capacity = 100000;
+  dcg.reward_offset = 0.12;
+  dcg.matd3 = toy_pg().matd3;
+  dcg.policy_gradient = toy_pg().policy_gradient;
+  return dcg;
 }
 
 // Fragment descriptors over 2 x 5 + 1 steps, a fifth of a CoopPoint episode.
