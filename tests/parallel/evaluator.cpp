@@ -127,7 +127,15 @@ TEST_CASE("Evaluator: an invalid team is reported in its slot, the others are un
     CHECK(results[i].valid == (i != 3));
   }
   CHECK(results[3].problem.find("step 10") != std::string::npos);
-  CHECK(results[0].fitness == doctest::Approx(results[1].fitness).epsilon(0.05));
+  // Each valid slot holds exactly what its team gives alone with its own stream.
+  for (std::size_t i : {0u, 1u, 2u, 4u}) {
+    CoopPoint env = prototype;
+    miqd::Rng rng = root.split(i);
+    auto team = teams[i];
+    const auto alone = miqd::env::evaluate(team, env, rng);
+    CHECK(results[i].fitness == alone.fitness);
+    CHECK(results[i].descriptor == alone.descriptor);
+  }
 
   // A team of the wrong shape throws DimensionError to the caller.
   auto bad = make_teams(4, 5);
