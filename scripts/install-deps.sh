@@ -12,6 +12,8 @@ packages=(
   doxygen            # API documentation
   libpng-dev         # examples: archive heatmaps and curves
   nlohmann-json3-dev # examples: config files
+  clang              # fuzz targets (libFuzzer) and the ThreadSanitizer build
+  libclang-rt-14-dev # clang's sanitizer and libFuzzer runtimes (-fsanitize=fuzzer,address)
 )
 
 missing=()

@@ -5,8 +5,11 @@
 #      runs the tests with CTest;
 #   3. builds the Doxygen documentation of include/ (warnings are errors);
 #   4. builds the unit tests again under AddressSanitizer + UndefinedBehaviorSanitizer and
-#      runs them, skipping the test suite named "slow".
-# Build trees: build/release and build/asan (override the root with MIQD_BUILD_ROOT).
+#      runs them, skipping the test suite named "slow";
+#   5. builds the libFuzzer targets (tests/fuzz, clang) and runs each on its seed corpus for
+#      MIQD_FUZZ_SECONDS (default 15) seconds.
+# Build trees: build/release, build/asan and build/fuzz (override the root with
+# MIQD_BUILD_ROOT).
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 root=${MIQD_BUILD_ROOT:-$here/build}
@@ -30,5 +33,26 @@ cmake -S "$here" -B "$root/asan" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DMIQD_SANITI
 cmake --build "$root/asan" -j "$jobs"
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
   ctest --test-dir "$root/asan" --output-on-failure -j "$jobs" -E consumer_install
+
+echo "== fuzzing the file readers (libFuzzer + ASan + UBSan, clang)"
+fuzz_seconds=${MIQD_FUZZ_SECONDS:-15}
+fuzz_targets=(checkpoint archive network config)
+cmake -S "$here" -B "$root/fuzz" -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DMIQD_FUZZ=ON -DMIQD_BUILD_TESTS=OFF -DMIQD_BUILD_EXAMPLES=OFF -DMIQD_BUILD_BENCHMARKS=OFF \
+  -DMIQD_BUILD_DOCS=OFF -DMIQD_WITH_MUJOCO=OFF
+cmake --build "$root/fuzz" -j "$jobs" --target "${fuzz_targets[@]/#/fuzz_}"
+for t in "${fuzz_targets[@]}"; do
+  # New inputs go to the scratch folder (the first one), never into the committed corpus.
+  work="$root/fuzz/work/$t"
+  rm -rf "$work" && mkdir -p "$work/new"
+  if ! ASAN_OPTIONS=detect_leaks=1 "$root/fuzz/tests/fuzz/fuzz_$t" -max_total_time="$fuzz_seconds" \
+       -timeout=5 -rss_limit_mb=2048 -print_final_stats=1 -artifact_prefix="$work/" \
+       "$work/new" "$here/tests/fuzz/corpus/$t" >"$work/log" 2>&1; then
+    tail -n 60 "$work/log"
+    echo "fuzz_$t failed; the input is in $work/ (add it to tests/fuzz/corpus/$t once fixed)"
+    exit 1
+  fi
+  echo "fuzz_$t: $(grep -E '^stat::number_of_executed_units' "$work/log" | awk '{print $2}') inputs in ${fuzz_seconds}s, no failure"
+done
 
 echo "== all tests passed"

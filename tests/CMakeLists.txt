@@ -1,5 +1,6 @@
 # One doctest runner per family: tests/<family>/*.cpp -> test_<family>.
 # A family folder is picked up automatically, so adding a folder of tests needs no edit here.
+# tests/fuzz holds libFuzzer targets instead (root option MIQD_FUZZ).
 find_package(doctest REQUIRED)
 
 set(MIQD_TEST_ARGS "" CACHE STRING "Extra arguments passed to every doctest runner (e.g. -tse=slow)")
@@ -14,7 +15,8 @@ file(GLOB miqd_test_families LIST_DIRECTORIES true RELATIVE ${CMAKE_CURRENT_SOUR
 list(SORT miqd_test_families)
 foreach(family IN LISTS miqd_test_families)
   if(NOT IS_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/${family}
-     OR family STREQUAL "support" OR family STREQUAL "consumer" OR family STREQUAL "conformance")
+     OR family STREQUAL "support" OR family STREQUAL "consumer" OR family STREQUAL "conformance"
+     OR family STREQUAL "fuzz")
     continue()
   endif()
   file(GLOB_RECURSE sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${family}/*.cpp)

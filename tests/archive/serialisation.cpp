@@ -5,6 +5,8 @@
 #include <miqd/core/error.hpp>
 #include <miqd/core/rng.hpp>
 
+#include <cstdint>
+#include <cstring>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -117,6 +119,33 @@ TEST_CASE("Archive file: truncated or corrupted streams are rejected, archive un
   std::istringstream good(bytes, std::ios::binary);
   target.load(good);
   CHECK(snapshot(target) == snapshot(source));
+}
+
+TEST_CASE("Archive file: a damaged CVT header claiming 2^32 x 1024 centroids fails as truncated") {
+  // The centroid count is read before the header's checksum can be verified, so it may be
+  // corrupt: the reader must stop at the end of the data instead of allocating 16 TiB.
+  Cvt a(CvtParams{.num_cells = 4, .dims = 2, .num_samples = 16, .kmeans_iterations = 1}, 1);
+  std::string bytes = bytes_of(a);
+  auto put_u64 = [&](std::size_t at, std::uint64_t v) { std::memcpy(bytes.data() + at, &v, 8); };
+  // magic 8, version 4, kind 4, solution size 8; then the CVT's cells, dims, samples.
+  put_u64(24, std::uint64_t{1} << 32);
+  put_u64(32, 1024);
+  put_u64(40, std::uint64_t{1} << 32);
+  // The stream goes on with 2 x 1024 bounds and a few centroids, then ends.
+  const std::string head = bytes.substr(0, 64);
+  std::string damaged = head + std::string(2 * 1024 * sizeof(double) + 4096, '\0');
+  std::istringstream is(damaged, std::ios::binary);
+  try {
+    (void)Cvt::read(is);
+    FAIL("a truncated CVT header was accepted");
+  } catch (const miqd::FormatError& e) {
+    CHECK(std::string(e.what()).find("truncated while reading cvt centroids") != std::string::npos);
+  }
+}
+
+TEST_CASE("Archive: cells x solution size overflowing std::size_t is a ConfigError, not a wrap") {
+  // 2^32 cells of 2^32 floats: the product wraps to 0 in 64 bits.
+  CHECK_THROWS_AS(Grid(GridParams{.cells_per_dim = {65536, 65536}}, std::size_t{1} << 32), miqd::ConfigError);
 }
 
 TEST_CASE("Archive file: wrong shapes and kinds are rejected") {

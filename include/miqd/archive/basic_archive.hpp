@@ -107,12 +107,18 @@ class BasicArchive {
    * @brief An empty archive over an existing tessellation.
    * @param tessellation the cells; copied into the archive.
    * @param solution_size floats per solution; must be >= 1.
-   * @throws miqd::ConfigError when solution_size is 0.
+   * @throws miqd::ConfigError when solution_size is 0, or cells x solution_size floats overflow
+   *         std::size_t.
    */
   BasicArchive(T tessellation, std::size_t solution_size)
       : tess_(std::move(tessellation)), solution_size_(solution_size) {
     if (solution_size_ == 0) throw ConfigError("archive: solution_size must be at least 1");
     const std::size_t n = tess_.num_cells();
+    // 2^32 cells of 2^32 floats would wrap the size of the solution array to 0.
+    if (solution_size_ > std::numeric_limits<std::size_t>::max() / n) {
+      throw ConfigError("archive: " + std::to_string(n) + " cells x " + std::to_string(solution_size_) +
+                        " floats per solution overflow the address space");
+    }
     dims_ = tess_.dims();
     fitness_.assign(n, -std::numeric_limits<double>::infinity());
     descriptors_.assign(n * dims_, 0.0f);
@@ -524,7 +530,13 @@ BasicArchive<T> BasicArchive<T>::read(std::istream& is) {
   const std::size_t solution_size = r.u64("solution size", std::uint64_t{1} << 32);
   T tess = T::read(r);
   r.checksum("header");
-  BasicArchive out(std::move(tess), solution_size);
+  BasicArchive out = [&] {
+    try {
+      return BasicArchive(std::move(tess), solution_size);
+    } catch (const ConfigError& e) {
+      throw FormatError(std::string("archive file: ") + e.what());
+    }
+  }();
   const std::size_t n = r.u64("number of elites", out.capacity());
   std::vector<float> desc(out.dims_);
   for (std::size_t i = 0; i < n; ++i) {

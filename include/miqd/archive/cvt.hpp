@@ -201,8 +201,7 @@ class CvtTessellation {
     t.p_.upper.resize(t.p_.dims);
     r.values(std::span<double>(t.p_.lower), "cvt lower bounds");
     r.values(std::span<double>(t.p_.upper), "cvt upper bounds");
-    t.centroids_.resize(t.p_.num_cells * t.p_.dims);
-    r.values(std::span<float>(t.centroids_), "cvt centroids");
+    r.values_growing(t.centroids_, t.p_.num_cells * t.p_.dims, "cvt centroids");
     try {
       t.validate();
     } catch (const ConfigError& e) {

@@ -1,6 +1,7 @@
 // Checksummed little-endian binary reading and writing for archive files.
 #pragma once
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
@@ -9,6 +10,7 @@
 #include <span>
 #include <string>
 #include <type_traits>
+#include <vector>
 
 #include <miqd/core/error.hpp>
 
@@ -116,6 +118,20 @@ class BinaryReader {
   template <class T>
   void values(std::span<T> v, const char* what) {
     bytes(v.data(), v.size_bytes(), what);
+  }
+  // Reads `n` values into `out`, growing it as the data arrives: a count read before its
+  // checksum is verified may be corrupt, and must fail at the end of a truncated stream
+  // rather than allocate the whole claimed size first.
+  template <class T>
+  void values_growing(std::vector<T>& out, std::size_t n, const char* what) {
+    constexpr std::size_t chunk = std::size_t{1} << 16;
+    out.clear();
+    while (out.size() < n) {
+      const std::size_t at = out.size();
+      const std::size_t k = std::min(chunk, n - at);
+      out.resize(at + k);
+      values(std::span<T>(out.data() + at, k), what);
+    }
   }
   // Reads a size and rejects values above `limit`, so that a corrupted header cannot make
   // the reader allocate absurd amounts of memory before the checksum is verified.
