@@ -15,6 +15,10 @@
 #include <string>
 #include <vector>
 
+#include <miqd/algorithm/detail/buffer_layout.hpp>
+#include <miqd/nn/team.hpp>
+#include <miqd/rl/replay_buffer.hpp>
+
 namespace run {
 
 namespace detail {
@@ -90,6 +94,45 @@ inline MemoryEstimate estimate_memory(const MemoryInputs& in) {
   e.parts.push_back({"episode transitions", "--init-teams, --batch, --episode-length",
                      product({teams, in.episode_length, in.scalars_per_transition, 4})});
   return e;
+}
+
+/// Replay buffers of miqd-run's algorithms: one per policy-gradient emitter (QD-PG has a
+/// quality and a diversity one), none for MAP-Elites.
+inline std::size_t replay_buffers_of(const std::string& algo) {
+  if (algo == "map-elites") return 0;
+  return algo == "qd-pg" ? 2 : 1;
+}
+
+/**
+ * The inputs for a run of `algo` on `env`: the team's parameter count as the loop builds
+ * it (one actor per agent with `actor_hidden` widths), and per transition the largest
+ * layout any of the algorithms stores (a per-step descriptor and an episode descriptor of
+ * the feature size: DCG-ME keeps both; the others, fewer).
+ */
+template <class Env>
+MemoryInputs memory_inputs(const Env& env, const std::string& algo, std::size_t cells, bool cvt,
+                           std::size_t batch, std::size_t init_teams, std::size_t episode_length,
+                           const std::vector<std::size_t>& actor_hidden,
+                           std::size_t replay_capacity = miqd::rl::ReplayBuffer<>::default_capacity) {
+  std::vector<std::size_t> obs, act;
+  for (std::size_t i = 0; i < env.num_agents(); ++i) {
+    obs.push_back(env.observation_size(i));
+    act.push_back(env.action_size(i));
+  }
+  auto layout = miqd::algorithm::detail::buffer_layout(env, env.feature_size());
+  layout.episode_descriptor_size = env.feature_size();
+  MemoryInputs in;
+  in.cells = cells;
+  in.cvt = cvt;
+  in.descriptor_size = env.feature_size();
+  in.solution_size = miqd::nn::TeamLayout::actors(obs, act, actor_hidden).num_parameters();
+  in.batch = batch;
+  in.init_teams = init_teams;
+  in.episode_length = episode_length;
+  in.replay_buffers = replay_buffers_of(algo);
+  in.replay_capacity = replay_capacity;
+  in.scalars_per_transition = layout.scalars_per_transition();
+  return in;
 }
 
 /// MemAvailable, in bytes, from the text of /proc/meminfo; nothing when it is not there.

@@ -5,6 +5,10 @@
 #include <cstdint>
 #include <string>
 
+#include <miqd/algorithm/map_elites.hpp>
+#include <miqd/archive/grid.hpp>
+#include <miqd/env/coop_point.hpp>
+
 #include "../../examples/run/memory.hpp"
 
 namespace {
@@ -77,4 +81,22 @@ TEST_CASE("run memory: MemAvailable from /proc/meminfo's text") {
   CHECK_FALSE(run::parse_mem_available("MemTotal: 1 kB\n").has_value());
   // This machine's file, where there is one, has the line.
   if (std::ifstream("/proc/meminfo")) CHECK(run::mem_available().value_or(0) > 0);
+}
+
+TEST_CASE("run memory: the inputs for a task are the sizes the algorithm really allocates") {
+  const miqd::env::CoopPoint env;
+  miqd::algorithm::LoopParams params;
+  params.actor_hidden = {8, 8};
+  const miqd::algorithm::MapElitesMA<miqd::env::CoopPoint> algo(
+      params, env, miqd::archive::Grid({.cells_per_dim = {5, 5}}, 1));
+  const auto in = run::memory_inputs(env, "pga-me", 25, false, 8, 16, 50, params.actor_hidden, 1000);
+  CHECK(in.solution_size == algo.archive().solution_size());
+  CHECK(in.descriptor_size == algo.archive().descriptor_size());
+  CHECK(in.replay_buffers == 1);
+  CHECK(run::memory_inputs(env, "qd-pg", 25, false, 8, 16, 50, params.actor_hidden).replay_buffers == 2);
+  CHECK(run::memory_inputs(env, "map-elites", 25, false, 8, 16, 50, params.actor_hidden).replay_buffers == 0);
+  // The buffer layout of the algorithm with the most per-step data, DCG-ME: the descriptor
+  // twice more than a plain transition.
+  auto plain = miqd::algorithm::detail::buffer_layout(env, 0);
+  CHECK(in.scalars_per_transition == plain.scalars_per_transition() + 2 * env.feature_size());
 }
