@@ -2,12 +2,26 @@
 find_package(PNG QUIET)
 find_package(nlohmann_json 3 QUIET)
 
+# The commit the examples are built from, for the archive.json that miqd-run writes (read
+# when CMake configures; "unknown" outside a git checkout).
+find_package(Git QUIET)
+set(miqd_git_commit "unknown")
+if(GIT_FOUND)
+  execute_process(COMMAND ${GIT_EXECUTABLE} rev-parse HEAD WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+                  OUTPUT_VARIABLE miqd_git_head OUTPUT_STRIP_TRAILING_WHITESPACE RESULT_VARIABLE miqd_git_rc
+                  ERROR_QUIET)
+  if(miqd_git_rc EQUAL 0 AND miqd_git_head MATCHES "^[0-9a-f]+$")
+    set(miqd_git_commit "${miqd_git_head}")
+  endif()
+endif()
+
 file(GLOB miqd_examples CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 foreach(src IN LISTS miqd_examples)
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE miqd::miqd miqd_dev_flags miqd_native_flags)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE MIQD_GIT_COMMIT="${miqd_git_commit}")
   if(MIQD_WITH_MUJOCO)
     target_link_libraries(${name} PRIVATE miqd::mujoco)
   endif()

@@ -33,6 +33,7 @@
 #endif
 
 #include "run/algorithms.hpp"
+#include "run/archive_files.hpp"
 #include "run/config.hpp"
 #include "run/folder.hpp"
 #include "run/output.hpp"
@@ -249,10 +250,12 @@ int drive(Algo& algo, const Config& cfg, const std::vector<int>& picture_bins,
     const std::string s = state.str();
     ck.set("loop", std::vector<std::uint8_t>(s.begin(), s.end()));
     miqd::io::write_checkpoint(checkpoint_path, ck);
+    run::write_archive_folder(out / "archive", algo.archive(), algo.layout(),
+                              {cfg.task, cfg.algo, cfg.seed, algo.iteration(), algo.evaluations(), axis_names});
   };
   const std::string title = cfg.algo + " on " + cfg.task;
+  run::MetricsCsv metrics(out / "metrics.csv", algo.emitter_counts().size());
   auto write_pictures = [&] {
-    run::write_metrics_csv(out / "metrics.csv", rows);
     run::write_curves(out / "curves.png", rows, title);
     run::write_archive_png(out / "archive.png", algo.archive(), picture_bins, title, axis_names);
   };
@@ -268,8 +271,9 @@ int drive(Algo& algo, const Config& cfg, const std::vector<int>& picture_bins,
     rows.push_back(run::to_row(algo.initialise(), elapsed()));
     // From here on a kill at any moment leaves a checkpoint to resume from.
     save_checkpoint();
-    run::write_metrics_csv(out / "metrics.csv", rows);
   }
+  // A resume drops the rows logged after its checkpoint; every iteration adds its row.
+  metrics.rewrite(rows);
   // The bar covers this session's iterations (so that its ETA is right after a resume).
   const std::size_t first = algo.iteration();
   miqd::io::ProgressOptions bar_options;
@@ -284,11 +288,9 @@ int drive(Algo& algo, const Config& cfg, const std::vector<int>& picture_bins,
   g_doing = "running iterations (--batch teams each, on --threads workers)";
   while (algo.iteration() < cfg.iterations && g_stop_signal == 0) {
     rows.push_back(run::to_row(algo.step(), elapsed()));
+    metrics.append(rows.back());
     progress.update(algo.iteration() - first, fields());
-    if (cfg.checkpoint_every && algo.iteration() % cfg.checkpoint_every == 0) {
-      save_checkpoint();
-      run::write_metrics_csv(out / "metrics.csv", rows);
-    }
+    if (cfg.checkpoint_every && algo.iteration() % cfg.checkpoint_every == 0) save_checkpoint();
   }
   progress.finish(fields());
   save_checkpoint();

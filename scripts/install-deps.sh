@@ -12,6 +12,7 @@ packages=(
   doxygen            # API documentation
   libpng-dev         # examples: archive heatmaps and curves
   nlohmann-json3-dev # examples: config files
+  python3-numpy      # tests and docs: the archive files read by numpy
   clang              # fuzz targets (libFuzzer) and the ThreadSanitizer build
   libclang-rt-14-dev # clang's sanitizer and libFuzzer runtimes (-fsanitize=fuzzer,address)
 )

@@ -43,6 +43,21 @@ foreach(family IN LISTS miqd_test_families)
   add_test(NAME ${family} COMMAND test_${family} ${miqd_test_args})
 endforeach()
 
+# ThreadSanitizer (MIQD_SANITIZE_THREAD): the tests that run work on several threads (the
+# pool, the evaluator, the PG operator, every algorithm alias on 1 and 2 threads), in one
+# runner so that the rest of their families is not built twice; scripts/test.sh picks the
+# multi-threaded test cases with a filter.
+if(MIQD_SANITIZE_THREAD)
+  add_executable(test_threads
+    parallel/thread_pool.cpp parallel/evaluator.cpp rl/policy_gradient.cpp
+    algorithm/map_elites.cpp algorithm/pga_map_elites.cpp algorithm/qd_pg.cpp algorithm/miqd.cpp
+    algorithm/dcg_map_elites.cpp algorithm/gradient_emitters.cpp)
+  target_link_libraries(test_threads PRIVATE miqd_test_main)
+  if(MIQD_WITH_MUJOCO)
+    target_link_libraries(test_threads PRIVATE miqd::mujoco)
+  endif()
+endif()
+
 # A downstream project builds against an installed miqd via find_package.
 add_test(NAME consumer_install
   COMMAND ${CMAKE_COMMAND}
@@ -75,3 +90,16 @@ if(MIQD_BUILD_EXAMPLES)
         $<TARGET_FILE:miqd-run> ${CMAKE_CURRENT_BINARY_DIR}/miqd_run_${group})
   endforeach()
 endif()
+
+# The archive files read by numpy (docs/pages/formats.md): the page's example computes the
+# same actions as nn::TeamPolicy. Debian's interpreter by default (python3-numpy).
+if(EXISTS /usr/bin/python3)
+  set(miqd_python_default /usr/bin/python3)
+else()
+  set(miqd_python_default python3)
+endif()
+set(MIQD_PYTHON ${miqd_python_default} CACHE STRING "Python 3 with numpy (and matplotlib) for the file-format tests")
+add_test(NAME archive_numpy
+  COMMAND ${MIQD_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python/check_archive_numpy.py $<TARGET_FILE:test_io>
+    ${CMAKE_CURRENT_BINARY_DIR}/archive_numpy)
+set_tests_properties(archive_numpy PROPERTIES SKIP_RETURN_CODE 77)

@@ -1,5 +1,5 @@
 // What miqd-run writes into its output folder: metrics.csv, archive.png, curves.png and the
-// checkpoint (with the metric history, so that a resumed run rewrites the same files).
+// checkpoint's metric history (so that a resumed run rewrites the same metrics.csv).
 #pragma once
 
 #include <cmath>
@@ -7,12 +7,15 @@
 #include <cstdio>
 #include <filesystem>
 #include <limits>
+#include <optional>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <miqd/algorithm/qd_loop.hpp>
 #include <miqd/io/binary.hpp>
+#include <miqd/io/csv.hpp>
 #include <miqd/io/curves.hpp>
 #include <miqd/io/file.hpp>
 #include <miqd/io/heatmap.hpp>
@@ -26,22 +29,41 @@ inline void write_text_atomic(const std::filesystem::path& path, const std::stri
                                                                    text.size()));
 }
 
+/// What one emitter's offspring did in one iteration (metrics.csv's per-emitter columns).
+struct EmitterRow {
+  std::uint64_t offspring = 0, added = 0, improved = 0;
+};
+
 /// One metrics.csv row.
 struct Row {
   std::uint64_t iteration = 0, evaluations = 0, added = 0, improved = 0, invalid = 0;
   double qd_score = 0, coverage = 0, max_fitness = 0, seconds = 0;
+  std::vector<EmitterRow> emitters{};  ///< empty for the initialisation (no emitter's teams)
 };
 
-inline Row to_row(const miqd::algorithm::IterationStats& s, double seconds) {
-  return Row{s.iteration, s.evaluations, s.added, s.improved, s.invalid,
-             s.metrics.qd_score, s.metrics.coverage, s.metrics.max_fitness, seconds};
+template <class Stats = miqd::algorithm::IterationStats>
+Row to_row(const Stats& s, double seconds) {
+  Row r{s.iteration, s.evaluations, s.added, s.improved, s.invalid,
+        s.metrics.qd_score, s.metrics.coverage, s.metrics.max_fitness, seconds, {}};
+  // Per-emitter counts where the loop reports them (IterationStats::per_emitter); a loop
+  // without them leaves the emitter columns at 0.
+  if constexpr (requires { s.per_emitter; })
+    for (const auto& e : s.per_emitter) r.emitters.push_back({e.offspring, e.added, e.improved});
+  return r;
 }
 
+/// The rows as the checkpoint's "metrics" section: the nine scalars of every row, then the
+/// per-emitter counts of every row. Checkpoints written before the per-emitter counts
+/// existed end after the scalars, and still load (with no per-emitter counts).
 inline void put_rows(miqd::io::BinaryWriter& w, const std::vector<Row>& rows) {
   w.put<std::uint64_t>(rows.size());
   for (const auto& r : rows) {
     w.put(r.iteration); w.put(r.evaluations); w.put(r.added); w.put(r.improved); w.put(r.invalid);
     w.put(r.qd_score); w.put(r.coverage); w.put(r.max_fitness); w.put(r.seconds);
+  }
+  for (const auto& r : rows) {
+    w.put<std::uint64_t>(r.emitters.size());
+    for (const auto& e : r.emitters) { w.put(e.offspring); w.put(e.added); w.put(e.improved); }
   }
 }
 
@@ -53,26 +75,71 @@ inline std::vector<Row> get_rows(miqd::io::BinaryReader& r) {
     x.invalid = r.get<std::uint64_t>(); x.qd_score = r.get<double>();
     x.coverage = r.get<double>(); x.max_fitness = r.get<double>(); x.seconds = r.get<double>();
   }
+  if (r.at_end()) return rows;
+  for (auto& x : rows) {
+    // Bounded by the bytes left (three counts of 8 bytes each), so a damaged count cannot
+    // ask for a huge allocation.
+    const auto k = r.get<std::uint64_t>();
+    if (k > r.remaining() / 24) throw miqd::FormatError("checkpoint metrics: bad emitter count " + std::to_string(k));
+    x.emitters.resize(static_cast<std::size_t>(k));
+    for (auto& e : x.emitters) {
+      e.offspring = r.get<std::uint64_t>(); e.added = r.get<std::uint64_t>(); e.improved = r.get<std::uint64_t>();
+    }
+  }
   return rows;
 }
 
-/// Rewrites metrics.csv from the whole history (cheap: one row per iteration), atomically:
-/// a kill at any moment leaves the previous complete file or the new one, never a truncated
-/// one.
-inline void write_metrics_csv(const std::filesystem::path& path, const std::vector<Row>& rows) {
-  std::string out = "iteration,evaluations,qd_score,coverage,max_fitness,added,improved,invalid,seconds\n";
-  char line[512];
-  for (const auto& r : rows) {
-    std::snprintf(line, sizeof line, "%llu,%llu,%.17g,%.17g,%.17g,%llu,%llu,%llu,%.3f\n",
-                  static_cast<unsigned long long>(r.iteration),
-                  static_cast<unsigned long long>(r.evaluations), r.qd_score, r.coverage,
-                  r.max_fitness, static_cast<unsigned long long>(r.added),
-                  static_cast<unsigned long long>(r.improved),
-                  static_cast<unsigned long long>(r.invalid), r.seconds);
-    out += line;
+/**
+ * metrics.csv through the library's CsvWriter: one row per iteration, flushed as soon as
+ * the iteration ends. Columns: iteration, evaluations, qd_score, coverage, max_fitness,
+ * added, improved, invalid, then per emitter k (in the algorithm's bundle order)
+ * emitterK_offspring, emitterK_added, emitterK_improved, and last the wall-clock seconds
+ * (last so that tools comparing runs can drop it). rewrite() replaces the file atomically
+ * with the given history (a fresh start, or a resume from the checkpoint's history, which
+ * drops rows logged after that checkpoint); append() adds one row.
+ */
+class MetricsCsv {
+ public:
+  MetricsCsv(std::filesystem::path path, std::size_t emitters) : path_(std::move(path)) {
+    columns_ = {"iteration", "evaluations", "qd_score", "coverage", "max_fitness", "added", "improved", "invalid"};
+    for (std::size_t k = 0; k < emitters; ++k)
+      for (const char* what : {"offspring", "added", "improved"})
+        columns_.push_back("emitter" + std::to_string(k) + "_" + what);
+    columns_.push_back("seconds");
   }
-  write_text_atomic(path, out);
-}
+
+  void rewrite(const std::vector<Row>& rows) {
+    writer_.reset();
+    const std::filesystem::path tmp = path_.string() + ".tmp";
+    {
+      miqd::io::CsvWriter w(tmp, columns_);
+      for (const auto& r : rows) w.write_row(values(r));
+    }
+    std::filesystem::rename(tmp, path_);
+    writer_.emplace(path_, columns_, miqd::io::CsvWriter::Mode::append);
+  }
+
+  void append(const Row& r) { writer_->write_row(values(r)); }
+
+ private:
+  std::vector<double> values(const Row& r) const {
+    auto d = [](std::uint64_t v) { return static_cast<double>(v); };
+    std::vector<double> v = {d(r.iteration), d(r.evaluations), r.qd_score, r.coverage, r.max_fitness,
+                             d(r.added), d(r.improved), d(r.invalid)};
+    // The initialisation's random teams belong to no emitter: its per-emitter fields are 0.
+    const std::size_t emitters = (columns_.size() - 9) / 3;
+    for (std::size_t k = 0; k < emitters; ++k) {
+      const EmitterRow e = k < r.emitters.size() ? r.emitters[k] : EmitterRow{};
+      v.insert(v.end(), {d(e.offspring), d(e.added), d(e.improved)});
+    }
+    v.push_back(std::round(r.seconds * 1000.0) / 1000.0);  // milliseconds are plenty
+    return v;
+  }
+
+  std::filesystem::path path_;
+  std::vector<std::string> columns_;
+  std::optional<miqd::io::CsvWriter> writer_;
+};
 
 inline void write_curves(const std::filesystem::path& path, const std::vector<Row>& rows,
                          const std::string& title) {

@@ -26,7 +26,9 @@ endfunction()
 run_ok(${common} --iterations ${TOTAL} --out ${WORK_DIR}/full)
 run_ok(${common} --iterations ${SPLIT} --out ${WORK_DIR}/split)
 run_ok(${common} --iterations ${TOTAL} --out ${WORK_DIR}/split --resume)
-foreach(f config.json metrics.csv checkpoint.bin checkpoint.bin.prev archive.png curves.png)
+foreach(f config.json metrics.csv checkpoint.bin checkpoint.bin.prev archive.png curves.png
+          archive/archive.json archive/fitnesses.npy archive/descriptors.npy archive/cells.npy
+          archive/solutions.npy archive/centroids.npy)
   if(NOT EXISTS ${WORK_DIR}/split/${f})
     message(FATAL_ERROR "miqd-run did not write ${f}")
   endif()
