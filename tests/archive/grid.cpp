@@ -360,3 +360,27 @@ TEST_CASE("Archive: nearest(k) equals a brute-force sort by distance") {
   // k larger than the archive returns every elite.
   CHECK(g.nearest(std::vector<float>{0.0f, 0.0f, 0.0f}, 100000).size() == g.size());
 }
+
+TEST_CASE("Grid: fractions k/T on a bin edge go to the upper bin, as in exact arithmetic") {
+  // Feet-contact descriptors are fractions k/T stored as float; 0.7f is just below 7/10.
+  for (std::size_t steps : {250u, 1000u}) {
+    for (std::size_t n : {10u, 50u, 100u}) {
+      const miqd::archive::GridTessellation grid({.cells_per_dim = {n}});
+      for (std::size_t k = 0; k <= steps; ++k) {
+        CAPTURE(steps);
+        CAPTURE(n);
+        CAPTURE(k);
+        const std::size_t exact = std::min(n - 1, k * n / steps);  // floor(k n / T), integers
+        const float via_double = static_cast<float>(static_cast<double>(k) / static_cast<double>(steps));
+        const float via_float = static_cast<float>(k) / static_cast<float>(steps);
+        REQUIRE(grid.cell_of(std::vector<float>{via_double}) == exact);
+        REQUIRE(grid.cell_of(std::vector<float>{via_float}) == exact);
+      }
+    }
+  }
+  // Shifted bounds: edges at -1 + 2 j / n.
+  const miqd::archive::GridTessellation shifted({.cells_per_dim = {10}, .lower = {-1.0}, .upper = {1.0}});
+  CHECK(shifted.cell_of(std::vector<float>{0.4f}) == 7);
+  CHECK(shifted.cell_of(std::vector<float>{-0.6f}) == 2);
+  CHECK(shifted.cell_of(std::vector<float>{std::nextafter(-0.6f, -1.0f) - 1e-6f}) == 1);
+}

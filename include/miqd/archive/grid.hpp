@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <span>
 #include <string>
 #include <utility>
@@ -36,7 +37,9 @@ struct GridParams {
  *
  * Dimension k of a descriptor d falls into bin floor((d_k - lower_k) / (upper_k - lower_k)
  * * n_k), clipped to [0, n_k - 1]: a descriptor outside the bounds (or exactly on the upper
- * bound) belongs to the edge cell. The cell index is row-major with the first dimension
+ * bound) belongs to the edge cell. A descriptor within four float ulps below a bin edge
+ * counts as on the edge (float rounding of an exact fraction such as 7/10 must not move
+ * it down a cell). The cell index is row-major with the first dimension
  * most significant (C order, as numpy's ravel_multi_index), so for a 2-D grid cell =
  * i_0 * n_1 + i_1.
  *
@@ -102,8 +105,15 @@ class GridTessellation {
     std::size_t cell = 0;
     for (std::size_t k = 0; k < p_.cells_per_dim.size(); ++k) {
       const std::size_t n = p_.cells_per_dim[k];
-      const double x = (static_cast<double>(d[k]) - p_.lower[k]) / (p_.upper[k] - p_.lower[k]) *
-                       static_cast<double>(n);
+      const double v = static_cast<double>(d[k]);
+      const double width = p_.upper[k] - p_.lower[k];
+      // A float descriptor is the exact value rounded to float: a fraction k/T on a bin
+      // edge j/n (feet contacts are such fractions) may be stored a few ulps below it, and
+      // would floor into the lower bin. Values within four float ulps below an edge are
+      // taken to be on it, so edges go to the upper bin as exact arithmetic says.
+      const double slack = 4.0 * std::numeric_limits<float>::epsilon() *
+                           (std::abs(v) + std::abs(p_.lower[k])) / width * static_cast<double>(n);
+      const double x = (v - p_.lower[k]) / width * static_cast<double>(n) + slack;
       std::size_t i = 0;
       if (x >= static_cast<double>(n)) {
         i = n - 1;
