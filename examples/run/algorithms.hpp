@@ -34,7 +34,7 @@ inline const std::vector<std::string>& algorithm_names() {
 
 /// Emitter hyper-parameters of the gradient algorithms; the library's defaults unless set.
 struct EmitterSettings {
-  miqd::algorithm::PgEmitterParams pg{};      ///< PGA-ME's PG emitter and both QD-PG emitters
+  miqd::algorithm::PgEmitterParams pg{};      ///< PGA-ME's PG emitter and both QD-PG emitters (QD-PG's shares are its own)
   miqd::algorithm::DcgEmitterParams dcg{};    ///< DCG-ME's gradient emitter
   miqd::algorithm::MiqdEmitterParams miqd{};  ///< MIQD's gradient emitter
   miqd::descriptor::FragmentParams fragments{};  ///< MIQD's fragment window K
@@ -66,8 +66,12 @@ int with_algorithm(const std::string& name, const miqd::algorithm::LoopParams& p
     return use(algo);
   }
   if (name == "qd-pg") {
+    // QDax's split: quality 34, diversity 33, genetic 33 (of 100).
+    auto quality = settings.pg, diversity = settings.pg;
+    quality.share = 0.34;
+    diversity.share = 0.33;
     alg::QdPgMA<Env, Archive> algo(params, std::move(env), std::move(archive),
-                                   alg::qd_pg_emitters(settings.pg, settings.pg));
+                                   alg::qd_pg_emitters(quality, diversity, {.share = 0.33}));
     return use(algo);
   }
   if (name == "dcg-me") {

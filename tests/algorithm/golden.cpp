@@ -66,7 +66,7 @@ TEST_CASE("golden: PgaMapElitesMA after initialise + 3 iterations") {
 }
 
 TEST_CASE("golden: QdPgMA after initialise + 3 iterations") {
-  check_digest(digest_of(miqd::test::toy_qd_pg_ma(kSeed)), 0x7212306fu, 0x2cc6d08bu);
+  check_digest(digest_of(miqd::test::toy_qd_pg_ma(kSeed)), 0x33341d44u, 0xa3ad2872u);
 }
 
 TEST_CASE("golden: DcgMapElitesMA after initialise + 3 iterations") {

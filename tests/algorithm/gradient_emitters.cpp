@@ -117,14 +117,12 @@ TEST_CASE("PgEmitter: the novelty critic learns another reward than the quality 
   auto algo = miqd::test::toy_map_elites(45);
   algo.initialise();
   LoopContext<miqd::test::ToyMe> loop(algo);
-  auto params = miqd::test::toy_qd_pg();
-  miqd::algorithm::PgEmitter quality(params);
-  params.reward = miqd::algorithm::PgReward::novelty;
-  miqd::algorithm::PgEmitter diversity(params);
-  for (auto* e : {&quality, &diversity}) {
-    miqd::Rng setup(46);
-    e->setup(loop.ctx, setup);
-  }
+  const auto params = miqd::test::toy_qd_pg(0.5);
+  miqd::algorithm::PgEmitter<> quality(params);
+  miqd::algorithm::PgEmitter<miqd::intrinsic::Novelty<float>> diversity(params);
+  miqd::Rng setup_q(46), setup_d(46);
+  quality.setup(loop.ctx, setup_q);
+  diversity.setup(loop.ctx, setup_d);
   REQUIRE(quality.learner().critic().head(0).parameters() ==
           diversity.learner().critic().head(0).parameters());
   // Episodes of the archive's elites, with transitions, observed by both.
@@ -137,12 +135,14 @@ TEST_CASE("PgEmitter: the novelty critic learns another reward than the quality 
     miqd::Rng r(c);
     results.push_back(miqd::env::evaluate(policy, env, r, {.record_transitions = true}));
   }
-  for (auto* e : {&quality, &diversity}) {
-    e->observe(loop.ctx, teams, results);
-    miqd::Rng train(47);
-    e->prepare(loop.ctx, train);
-    CHECK(e->last_stats().critic_steps == 40);
-  }
+  auto train = [&](auto& e) {
+    e.observe(loop.ctx, teams, results);
+    miqd::Rng rng(47);
+    e.prepare(loop.ctx, rng);
+    CHECK(e.last_stats().critic_steps == 40);
+  };
+  train(quality);
+  train(diversity);
   const auto a = quality.learner().critic().head(0).parameters();
   const auto b = diversity.learner().critic().head(0).parameters();
   CHECK(a.allFinite());

@@ -43,7 +43,7 @@ struct WithInvalidParts {
   using environment_type = CoopPoint;
   using archive_type = miqd::archive::Grid;
   using emitters_type =
-      std::tuple<NanTeams, miqd::algorithm::PgEmitter, miqd::algorithm::CemEmitter>;
+      std::tuple<NanTeams, miqd::algorithm::PgEmitter<>, miqd::algorithm::CemEmitter>;
 };
 
 // Where each record of QdLoop::save() ends: the 24-byte header, the archive, then each
@@ -116,7 +116,7 @@ TEST_CASE("QdLoop: invalid offspring are counted, kept out of the archive, buffe
   pg.share = 1.0 / 8;  // the greedy actor only
   miqd::algorithm::QdLoop<WithInvalidParts> algo(
       miqd::test::toy_loop(63), CoopPoint(task), miqd::test::toy_grid(),
-      {NanTeams{0.75}, miqd::algorithm::PgEmitter(pg), miqd::algorithm::CemEmitter({.share = 1.0 / 8})});
+      {NanTeams{0.75}, miqd::algorithm::PgEmitter<>(pg), miqd::algorithm::CemEmitter({.share = 1.0 / 8})});
   algo.initialise();
   const auto& buffer = std::get<1>(algo.emitters()).buffer();
   REQUIRE(buffer.size() == 32 * 50);
@@ -124,6 +124,16 @@ TEST_CASE("QdLoop: invalid offspring are counted, kept out of the archive, buffe
     const auto s = algo.step();
     CHECK(s.invalid == 6);
     CHECK(s.added + s.improved + s.rejected == 2);
+    // Per emitter: the NaN teams are all invalid, the greedy actor and CEM sample valid.
+    REQUIRE(s.per_emitter.size() == 3);
+    CHECK(s.per_emitter[0].offspring == 6);
+    CHECK(s.per_emitter[0].invalid == 6);
+    for (std::size_t e = 1; e < 3; ++e) {
+      const auto& p = s.per_emitter[e];
+      CHECK(p.offspring == 1);
+      CHECK(p.invalid == 0);
+      CHECK(p.added + p.improved + p.rejected == 1);
+    }
     CHECK(s.evaluations == 32 + 8u * static_cast<std::size_t>(i));
     // Only the two valid episodes entered the replay buffer.
     CHECK(buffer.size() == (32 + 2u * static_cast<std::size_t>(i)) * 50);
@@ -148,6 +158,20 @@ TEST_CASE("QdLoop: the statistics account for every offspring, for every alias")
     for (int i = 0; i < 2; ++i) {
       const auto s = algo.step();
       CHECK(s.added + s.improved + s.rejected + s.invalid == algo.params().batch_size);
+      std::size_t added = 0, improved = 0, rejected = 0, invalid = 0;
+      for (std::size_t e = 0; e < s.per_emitter.size(); ++e) {
+        const auto& p = s.per_emitter[e];
+        CHECK(p.offspring == algo.emitter_counts()[e]);
+        CHECK(p.added + p.improved + p.rejected + p.invalid == p.offspring);
+        added += p.added;
+        improved += p.improved;
+        rejected += p.rejected;
+        invalid += p.invalid;
+      }
+      CHECK(added == s.added);
+      CHECK(improved == s.improved);
+      CHECK(rejected == s.rejected);
+      CHECK(invalid == s.invalid);
     }
   };
   check(miqd::test::toy_map_elites(64));
@@ -186,7 +210,7 @@ TEST_CASE("QdLoop: every alias runs for every batch size from 1 to 17") {
   });
   check([&](std::size_t b) {
     return miqd::test::ToyQdPg(loop(b), CoopPoint{}, miqd::test::toy_grid(),
-                               qd_pg_emitters(miqd::test::toy_qd_pg(), miqd::test::toy_qd_pg()));
+                               qd_pg_emitters(miqd::test::toy_qd_pg(0.34), miqd::test::toy_qd_pg(0.33)));
   });
   check([&](std::size_t b) {
     return miqd::test::ToyMiqd(loop(b), CoopPoint{}, miqd::test::toy_grid(),

@@ -42,7 +42,7 @@ inline ToyPga toy_pga_me(std::uint64_t seed, std::size_t threads = 1,
 inline ToyQdPg toy_qd_pg_ma(std::uint64_t seed, std::size_t threads = 1,
                             env::CoopPointParams task = {}) {
   return ToyQdPg(toy_loop(seed, threads), env::CoopPoint(task), toy_grid(),
-                 algorithm::qd_pg_emitters(toy_qd_pg(), toy_qd_pg()));
+                 algorithm::qd_pg_emitters(toy_qd_pg(0.34), toy_qd_pg(0.33)));
 }
 
 inline ToyDcg toy_dcg_me(std::uint64_t seed, std::size_t threads = 1, env::CoopPointParams task = {}) {

@@ -47,10 +47,13 @@ inline algorithm::PgEmitterParams toy_pg() {
   return pg;
 }
 
-// QD-PG on the toy task: PGA-ME's scaled emitter, novelty threshold for continuous features.
-inline algorithm::PgEmitterParams toy_qd_pg() {
+// QD-PG on the toy task: PGA-ME's scaled emitter with the given share, novelty on
+// fragments of 11 steps with a threshold for CoopPoint's small positions.
+inline algorithm::PgEmitterParams toy_qd_pg(double share) {
   algorithm::PgEmitterParams pg = toy_pg();
+  pg.share = share;
   pg.novelty.threshold = 0.02;
+  pg.fragments.half_window = 5;
   return pg;
 }
 

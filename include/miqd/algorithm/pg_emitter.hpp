@@ -11,23 +11,22 @@
 #include <memory>
 #include <ostream>
 #include <span>
+#include <type_traits>
 
 #include <miqd/algorithm/detail/buffer_layout.hpp>
 #include <miqd/core/eigen.hpp>
 #include <miqd/core/error.hpp>
 #include <miqd/core/rng.hpp>
+#include <miqd/descriptor/concepts.hpp>
+#include <miqd/intrinsic/concepts.hpp>
+#include <miqd/intrinsic/none.hpp>
 #include <miqd/intrinsic/novelty.hpp>
 #include <miqd/rl/matd3.hpp>
 #include <miqd/rl/replay_buffer.hpp>
+#include <miqd/descriptor/fragment.hpp>
 #include <miqd/variation/policy_gradient.hpp>
 
 namespace miqd::algorithm {
-
-/// @brief Which reward the emitter's critic learns from.
-enum class PgReward {
-  extrinsic,  ///< the environment's reward (PGA-ME; QD-PG's quality critic)
-  novelty,    ///< QD-PG's diversity reward: novelty of phi(s') against an archive of features
-};
 
 /// @brief Hyper-parameters of algorithm::PgEmitter; defaults follow PGA-ME as QDax ships it.
 struct PgEmitterParams {
@@ -37,8 +36,12 @@ struct PgEmitterParams {
   std::size_t buffer_capacity = rl::ReplayBuffer<>::default_capacity;  ///< replay buffer size in transitions (1e6)
   rl::Matd3Params matd3{};           ///< critic, greedy actor, smoothing, batch 256, delay 2
   variation::PolicyGradientParams policy_gradient{};  ///< PG steps (100), lr 1e-3, batch 256
-  PgReward reward = PgReward::extrinsic;  ///< the critic's reward (novelty: QD-PG's diversity critic)
-  intrinsic::NoveltyParams novelty{};     ///< k = 5 nearest, FIFO of 10000 features, threshold 0.1 (QDax QD-PG)
+  /// The novelty reward when the emitter's Reward is intrinsic::Novelty: k = 5 nearest, a
+  /// FIFO of 10000 state descriptors, threshold 0.1 (QDax QD-PG); scored on the fragment
+  /// descriptors fd_t, a continuous per-step descriptor (on binary feet contacts the
+  /// archive would saturate at 2^F entries and the reward become a constant).
+  intrinsic::NoveltyParams novelty{.source = intrinsic::DescriptorSource::fragment};
+  descriptor::FragmentParams fragments{};  ///< K of the fd_t stored when the Reward reads them
 };
 
 /**
@@ -55,11 +58,15 @@ struct PgEmitterParams {
  * - observe: the transitions of every valid offspring of the batch (genetic ones included,
  *   as PGA-ME does) enter the replay buffer.
  *
- * With `reward = PgReward::novelty` the critic learns from QD-PG's diversity reward instead
- * (Pierrot et al., 2022, "Diversity policy gradient for sample efficient quality-diversity
- * optimization", GECCO): the novelty of each transition's reached-state features phi(s')
- * against an archive of the features seen so far (mean squared distance to the k nearest),
- * so its offspring climb towards unvisited behaviours.
+ * @tparam Reward what the critic learns from: intrinsic::None (the environment's reward r:
+ *         PGA-ME, QD-PG's quality critic) or an IntrinsicReward that *replaces* r, such as
+ *         intrinsic::Novelty, QD-PG's diversity reward (Pierrot et al., 2022, "Diversity
+ *         policy gradient for sample efficient quality-diversity optimization", GECCO): the
+ *         novelty of each transition's state descriptor against a FIFO archive of those seen
+ *         so far (mean squared distance to the k nearest), so its offspring climb towards
+ *         unvisited behaviours. A Reward with `add(descriptors)` is fed every valid
+ *         episode's per-step descriptors (the ones its `source` names); one constructible as
+ *         `Reward(F, params.novelty)` is built so, any other default-constructed.
  *
  * Until the buffer holds one training batch, emit() copies the parents unchanged (this
  * happens only if the initial teams produced fewer than `matd3.batch_size` valid steps).
@@ -70,10 +77,13 @@ struct PgEmitterParams {
  *
  * Models algorithm::Emitter; its buffer and critic are checkpointed with save()/load().
  */
+template <intrinsic::IntrinsicReward Reward = intrinsic::None<float>>
 class PgEmitter {
  public:
+  using reward_type = Reward;  ///< what the critic learns from (None: the environment's r)
+
   /// @param params share, training budget and MATD3 / PG hyper-parameters.
-  explicit PgEmitter(PgEmitterParams params = {}) : p_(std::move(params)) {
+  explicit PgEmitter(PgEmitterParams params = {}) : p_(std::move(params)), fragments_(p_.fragments) {
     if (!(p_.share >= 0.0 && p_.share <= 1.0)) {
       throw ConfigError("PgEmitter: share must be in [0, 1], got " + std::to_string(p_.share));
     }
@@ -96,11 +106,16 @@ class PgEmitter {
   template <class Ctx>
   void setup(Ctx& ctx, Rng& rng) {
     const auto& env = ctx.environment;
-    const rl::ReplayBufferLayout layout = detail::buffer_layout(env, 0);
+    const rl::ReplayBufferLayout layout =
+        detail::buffer_layout(env, stores_fragments() ? env.feature_size() : 0);
     buffer_ = std::make_unique<rl::ReplayBuffer<float>>(layout, p_.buffer_capacity);
     matd3_ = std::make_unique<rl::Matd3<float>>(env.state_size(), ctx.layout, p_.matd3, rng);
     pg_ = std::make_unique<variation::PolicyGradient<float>>(ctx.layout, p_.policy_gradient);
-    novelty_ = std::make_unique<intrinsic::Novelty<float>>(layout.feature_size, p_.novelty);
+    if constexpr (std::is_constructible_v<Reward, std::size_t, const intrinsic::NoveltyParams&>) {
+      reward_ = std::make_unique<Reward>(layout.feature_size, p_.novelty);
+    } else {
+      reward_ = std::make_unique<Reward>();
+    }
   }
 
   /**
@@ -113,14 +128,14 @@ class PgEmitter {
     (void)ctx;
     require_setup();
     if (!trainable()) return;
-    if (p_.reward == PgReward::novelty) {
-      // QD-PG: the novelty of the reached state's features replaces the reward.
+    if constexpr (std::is_same_v<Reward, intrinsic::None<float>>) {
+      last_stats_ = matd3_->train(*buffer_, p_.critic_steps, rng);
+    } else {
+      // The Reward's value replaces the environment's (QD-PG's diversity critic).
       last_stats_ = matd3_->train(*buffer_, p_.critic_steps, rng,
                                   [&](const rl::Batch<float>& b, MatrixX<float>& r) {
-                                    novelty_->rewards(b, MatrixX<float>(), r);
+                                    reward_->rewards(b, MatrixX<float>(), r);
                                   });
-    } else {
-      last_stats_ = matd3_->train(*buffer_, p_.critic_steps, rng);
     }
   }
 
@@ -170,15 +185,24 @@ class PgEmitter {
     (void)ctx;
     (void)batch;
     require_setup();
-    const MatrixX<float> no_fragments;
     const VectorX<float> no_descriptor;
     for (const auto& r : results) {
       if (!r.valid || r.transitions.steps == 0) continue;
-      buffer_->add_episode(r.transitions, no_fragments, no_descriptor);
-      if (p_.reward == PgReward::novelty) {
-        const auto& tr = r.transitions;
-        novelty_->add(ConstMatrixMap<float>(tr.features.data(), static_cast<Eigen::Index>(tr.feature_size),
-                                            static_cast<Eigen::Index>(tr.steps)));
+      const auto& tr = r.transitions;
+      const auto f = static_cast<Eigen::Index>(tr.feature_size);
+      const auto steps = static_cast<Eigen::Index>(tr.steps);
+      fd_.resize(stores_fragments() ? f : 0, steps);
+      if (stores_fragments()) {
+        fragments_.compute(tr.features, tr.feature_size,
+                           std::span<float>(fd_.data(), static_cast<std::size_t>(fd_.size())));
+      }
+      buffer_->add_episode(tr, fd_, no_descriptor);
+      if constexpr (requires { reward_->add(fd_); }) {
+        if (stores_fragments()) {
+          reward_->add(fd_);
+        } else {
+          reward_->add(ConstMatrixMap<float>(tr.features.data(), f, steps));
+        }
       }
     }
   }
@@ -187,6 +211,8 @@ class PgEmitter {
   [[nodiscard]] const rl::ReplayBuffer<float>& buffer() const { require_setup(); return *buffer_; }
   /// The MATD3 learner: critic and greedy actor (after setup()).
   [[nodiscard]] const rl::Matd3<float>& learner() const { require_setup(); return *matd3_; }
+  /// The critic's reward part (after setup()).
+  [[nodiscard]] const Reward& reward() const { require_setup(); return *reward_; }
   /// Losses of the last prepare().
   [[nodiscard]] const rl::Matd3Stats& last_stats() const noexcept { return last_stats_; }
 
@@ -195,7 +221,7 @@ class PgEmitter {
     require_setup();
     buffer_->save(os);
     matd3_->save(os);
-    if (p_.reward == PgReward::novelty) novelty_->save(os);
+    if constexpr (requires { reward_->save(os); }) reward_->save(os);
   }
 
   /// Restores what save() wrote. @throws miqd::FormatError on a truncated or foreign stream.
@@ -206,11 +232,19 @@ class PgEmitter {
       throw FormatError("PgEmitter::load: the saved replay buffer has another layout");
     }
     matd3_->load(is);
-    if (p_.reward == PgReward::novelty) novelty_->load(is);
+    if constexpr (requires { reward_->load(is); }) reward_->load(is);
     *buffer_ = std::move(buffer);
   }
 
  private:
+  // Whether transitions carry fd_t: when the Reward scores fragment descriptors.
+  [[nodiscard]] bool stores_fragments() const noexcept {
+    if constexpr (std::is_constructible_v<Reward, std::size_t, const intrinsic::NoveltyParams&>) {
+      return p_.novelty.source == intrinsic::DescriptorSource::fragment;
+    } else {
+      return false;
+    }
+  }
   bool trainable() const {
     return buffer_->size() >= p_.matd3.batch_size && buffer_->size() >= p_.policy_gradient.batch_size;
   }
@@ -222,7 +256,9 @@ class PgEmitter {
   std::unique_ptr<rl::ReplayBuffer<float>> buffer_;
   std::unique_ptr<rl::Matd3<float>> matd3_;
   std::unique_ptr<variation::PolicyGradient<float>> pg_;
-  std::unique_ptr<intrinsic::Novelty<float>> novelty_;
+  std::unique_ptr<Reward> reward_;
+  descriptor::FragmentDescriptor fragments_;
+  MatrixX<float> fd_;
   rl::Matd3Stats last_stats_{};
 };
 

@@ -34,14 +34,14 @@ template <class Env, class Archive = archive::Grid>
 struct PgaMapElitesParts {
   using environment_type = Env;                           ///< the task
   using archive_type = Archive;                           ///< the elites' container
-  using emitters_type = std::tuple<GaEmitter, PgEmitter>; ///< GA half, PG half + greedy actor
+  using emitters_type = std::tuple<GaEmitter, PgEmitter<>>; ///< GA half, PG half + greedy actor
 };
 
 /// @brief PGA-ME's emitters with the published shares: GA 0.5, PG 0.5 (greedy actor included).
-inline std::tuple<GaEmitter, PgEmitter> pga_me_emitters(PgEmitterParams pg = {},
+inline std::tuple<GaEmitter, PgEmitter<>> pga_me_emitters(PgEmitterParams pg = {},
                                                         GaEmitterParams ga = {}) {
   ga.share = 1.0 - pg.share;
-  return {GaEmitter(ga), PgEmitter(std::move(pg))};
+  return {GaEmitter(ga), PgEmitter<>(std::move(pg))};
 }
 
 /// @brief PGA-MAP-Elites (MA): QdLoop over PgaMapElitesParts.

@@ -49,6 +49,15 @@ struct LoopParams {
   double init_gain = 1.7320508075688772;
 };
 
+/// @brief What one emitter's offspring did in an iteration.
+struct EmitterStats {
+  std::size_t offspring = 0;  ///< columns of the batch it wrote
+  std::size_t added = 0;      ///< of them, filled an empty cell
+  std::size_t improved = 0;   ///< of them, replaced a worse elite
+  std::size_t rejected = 0;   ///< of them, valid but did not enter
+  std::size_t invalid = 0;    ///< of them, NaN/inf episodes
+};
+
 /// @brief What one iteration (or the initialisation) did, and the metrics after it.
 struct IterationStats {
   std::size_t iteration = 0;    ///< 0 for the initialisation, then 1, 2, ...
@@ -59,6 +68,9 @@ struct IterationStats {
   std::size_t invalid = 0;      ///< offspring whose episode produced NaN/inf (discarded)
   double best_offspring = -std::numeric_limits<double>::infinity();  ///< best valid fitness this iteration
   archive::Metrics metrics{};   ///< QD-score, coverage, max fitness after the iteration
+  /// The same counts per emitter, in bundle order (empty for the initialisation, whose
+  /// random teams are no emitter's).
+  std::vector<EmitterStats> per_emitter{};
 };
 
 /**
@@ -377,12 +389,36 @@ class QdLoop {
       fitness.push_back(r.fitness);
       if (r.fitness > stats.best_offspring) stats.best_offspring = r.fitness;
     }
+    // Which emitter wrote column j (none during the initialisation).
+    std::vector<std::size_t> owner;
+    if (iteration_ > 0) {
+      stats.per_emitter.resize(counts_.size());
+      for (std::size_t e = 0; e < counts_.size(); ++e) {
+        stats.per_emitter[e].offspring = counts_[e];
+        owner.insert(owner.end(), counts_[e], e);
+      }
+      for (std::size_t j = 0; j < n; ++j) {
+        if (!results[j].valid) ++stats.per_emitter[owner[j]].invalid;
+      }
+    }
     if (!fitness.empty()) {
       const auto status = archive_.add(solutions, fitness, descriptors);
-      for (auto s : status) {
-        if (s == archive::InsertStatus::added) ++stats.added;
-        else if (s == archive::InsertStatus::improved) ++stats.improved;
-        else ++stats.rejected;
+      std::size_t k = 0;
+      for (std::size_t j = 0; j < n; ++j) {
+        if (!results[j].valid) continue;
+        const auto s = status[k++];
+        EmitterStats dummy;
+        EmitterStats& e = owner.empty() ? dummy : stats.per_emitter[owner[j]];
+        if (s == archive::InsertStatus::added) {
+          ++stats.added;
+          ++e.added;
+        } else if (s == archive::InsertStatus::improved) {
+          ++stats.improved;
+          ++e.improved;
+        } else {
+          ++stats.rejected;
+          ++e.rejected;
+        }
       }
     }
     context_type ctx = context();

@@ -1,7 +1,7 @@
 /**
  * @file
  * @brief QD-PG (MA): policy-gradient offspring on a quality critic and on a diversity
- * critic trained from a novelty reward, for teams with MATD3 critics.
+ * critic trained from a novelty reward, plus genetic offspring, for teams with MATD3 critics.
  *
  * Pierrot et al., 2022, "Diversity policy gradient for sample efficient quality-diversity
  * optimization", GECCO; extended to teams as the MIQD paper's baseline.
@@ -10,15 +10,18 @@
 
 #include <tuple>
 
+#include <miqd/algorithm/ga_emitter.hpp>
 #include <miqd/algorithm/pg_emitter.hpp>
+#include <miqd/intrinsic/novelty.hpp>
 #include <miqd/algorithm/qd_loop.hpp>
 #include <miqd/archive/grid.hpp>
 
 namespace miqd::algorithm {
 
 /**
- * @brief Parts of QD-PG (MA): two policy-gradient emitters, one on the environment's
- * reward (quality) and one on the novelty of the reached states' features (diversity).
+ * @brief Parts of QD-PG (MA), QDax's three emitters: policy-gradient offspring on the
+ * environment's reward (quality), on the novelty of the visited states' fragment
+ * descriptors (diversity), and genetic offspring.
  *
  * @tparam Env an env::Environment.
  * @tparam Archive an archive type (archive::Grid by default).
@@ -30,24 +33,27 @@ namespace miqd::algorithm {
  */
 template <class Env, class Archive = archive::Grid>
 struct QdPgParts {
-  using environment_type = Env;                           ///< the task
-  using archive_type = Archive;                           ///< the elites' container
-  using emitters_type = std::tuple<PgEmitter, PgEmitter>; ///< quality PG, diversity PG
+  using environment_type = Env;  ///< the task
+  using archive_type = Archive;  ///< the elites' container
+  /// Quality PG (greedy actor included), diversity PG, genetic.
+  using emitters_type =
+      std::tuple<PgEmitter<>, PgEmitter<intrinsic::Novelty<float>>, GaEmitter>;
 };
 
 /**
- * @brief QD-PG's emitters: half of each batch from the quality critic (with its greedy
- * actor), half from the diversity critic (novelty reward, no greedy actor).
- * @param quality parameters of the quality emitter (its reward is forced to extrinsic).
- * @param diversity parameters of the diversity emitter (its reward is forced to novelty).
+ * @brief QD-PG's emitters with QDax's shares (quality 34, diversity 33, genetic 33 of 100;
+ * for B = 8: 3, 3 and 2 teams): the quality critic on r with its greedy actor, the
+ * diversity critic on novelty without one, and team crossover + Iso+LineDD.
+ * @param quality parameters of the quality emitter (its share is kept).
+ * @param diversity parameters of the diversity emitter (its greedy actor is turned off).
+ * @param ga parameters of the genetic emitter.
  */
-inline std::tuple<PgEmitter, PgEmitter> qd_pg_emitters(PgEmitterParams quality = {},
-                                                       PgEmitterParams diversity = {}) {
-  quality.reward = PgReward::extrinsic;
-  diversity.reward = PgReward::novelty;
+inline std::tuple<PgEmitter<>, PgEmitter<intrinsic::Novelty<float>>, GaEmitter> qd_pg_emitters(
+    PgEmitterParams quality = {.share = 0.34}, PgEmitterParams diversity = {.share = 0.33},
+    GaEmitterParams ga = {.share = 0.33}) {
   diversity.inject_greedy_actor = false;
-  diversity.share = 1.0 - quality.share;
-  return {PgEmitter(std::move(quality)), PgEmitter(std::move(diversity))};
+  return {PgEmitter<>(std::move(quality)), PgEmitter<intrinsic::Novelty<float>>(std::move(diversity)),
+          GaEmitter(ga)};
 }
 
 /// @brief QD-PG (MA): QdLoop over QdPgParts.
