@@ -49,7 +49,11 @@ if(MIQD_SANITIZE_THREAD)
   if(MIQD_SANITIZE)
     message(FATAL_ERROR "MIQD_SANITIZE and MIQD_SANITIZE_THREAD exclude each other")
   endif()
-  target_compile_options(miqd_dev_flags INTERFACE -fsanitize=thread -fno-omit-frame-pointer)
+  # GCC 12's -Wstringop-overflow misfires on std::vector::insert of bytes once TSan
+  # instruments it ("writing 1 or more bytes into a region of size 0", in stl_algobase.h
+  # for miqd::intrinsic's record writer); ASan and the release build see no such overflow.
+  target_compile_options(miqd_dev_flags INTERFACE -fsanitize=thread -fno-omit-frame-pointer
+    $<$<CXX_COMPILER_ID:GNU>:-Wno-stringop-overflow>)
   target_link_options(miqd_dev_flags INTERFACE -fsanitize=thread)
 endif()
 # Examples and benchmarks: full vector width on the machine they are built on.

@@ -6,9 +6,10 @@
 #   3. builds the Doxygen documentation of include/ (warnings are errors);
 #   4. builds the unit tests again under AddressSanitizer + UndefinedBehaviorSanitizer and
 #      runs them, skipping the test suite named "slow";
-#   5. builds the libFuzzer targets (tests/fuzz, clang) and runs each on its seed corpus for
+#   5. builds the multi-threaded tests under ThreadSanitizer and runs their threaded cases;
+#   6. builds the libFuzzer targets (tests/fuzz, clang) and runs each on its seed corpus for
 #      MIQD_FUZZ_SECONDS (default 15) seconds.
-# Build trees: build/release, build/asan and build/fuzz (override the root with
+# Build trees: build/release, build/asan, build/tsan and build/fuzz (override the root with
 # MIQD_BUILD_ROOT).
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
@@ -33,6 +34,15 @@ cmake -S "$here" -B "$root/asan" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DMIQD_SANITI
 cmake --build "$root/asan" -j "$jobs"
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
   ctest --test-dir "$root/asan" --output-on-failure -j "$jobs" -E consumer_install
+
+echo "== multi-threaded tests under ThreadSanitizer"
+cmake -S "$here" -B "$root/tsan" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DMIQD_SANITIZE_THREAD=ON \
+  -DMIQD_BUILD_TESTS=ON -DMIQD_BUILD_EXAMPLES=OFF -DMIQD_BUILD_BENCHMARKS=OFF -DMIQD_BUILD_DOCS=OFF
+cmake --build "$root/tsan" -j "$jobs" --target test_threads
+# The pool and evaluator tests, the PG operator's, and every algorithm alias on 1 and 2
+# threads (each "thread count" case also resumes from a checkpoint).
+TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1" "$root/tsan/tests/test_threads" \
+  -tc="ThreadPool*,Evaluator*,PolicyGradient*,*thread count*,MapElitesMA: the same seed gives the same archive for 1 and 2 threads"
 
 echo "== fuzzing the file readers (libFuzzer + ASan + UBSan, clang)"
 fuzz_seconds=${MIQD_FUZZ_SECONDS:-15}
