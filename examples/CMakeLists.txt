@@ -1,5 +1,4 @@
 # Each examples/*.cpp is one program named after its file (miqd-run.cpp -> miqd-run).
-find_package(PNG QUIET)
 find_package(nlohmann_json 3 QUIET)
 
 # The commit the examples are built from, for the archive.json that miqd-run writes (read
@@ -15,19 +14,24 @@ if(GIT_FOUND)
   endif()
 endif()
 
+# miqd-run draws archive.png and curves.png with scripts/miqd_plot.py, run by Debian's
+# interpreter (python3-matplotlib) where present; both can be overridden at run time
+# (MIQD_PYTHON, MIQD_PLOT_SCRIPT in the environment).
+find_program(MIQD_PLOT_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(NOT MIQD_PLOT_PYTHON)
+  set(MIQD_PLOT_PYTHON python3)
+endif()
+
 file(GLOB miqd_examples CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 foreach(src IN LISTS miqd_examples)
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE miqd::miqd miqd_dev_flags miqd_native_flags)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-  target_compile_definitions(${name} PRIVATE MIQD_GIT_COMMIT="${miqd_git_commit}")
+  target_compile_definitions(${name} PRIVATE MIQD_GIT_COMMIT="${miqd_git_commit}"
+    MIQD_PYTHON="${MIQD_PLOT_PYTHON}" MIQD_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/scripts/miqd_plot.py")
   if(MIQD_WITH_MUJOCO)
     target_link_libraries(${name} PRIVATE miqd::mujoco)
-  endif()
-  if(PNG_FOUND)
-    target_link_libraries(${name} PRIVATE PNG::PNG)
-    target_compile_definitions(${name} PRIVATE MIQD_EXAMPLES_HAVE_PNG=1)
   endif()
   if(nlohmann_json_FOUND)
     target_link_libraries(${name} PRIVATE nlohmann_json::nlohmann_json)

@@ -3,8 +3,9 @@
 //   miqd-run --task halfcheetah-2x3 --algo map-elites --iterations 60 --out runs/hc
 //
 // Output folder: config.json (as resolved), metrics.csv (one row per iteration),
-// checkpoint.bin (+ checkpoint.bin.prev), archive.png (Figure-4-style heatmap) and
-// curves.png (QD-score, coverage, max fitness). `--resume` continues a killed run from its
+// checkpoint.bin (+ checkpoint.bin.prev), archive/ (the archive as NumPy files), and, drawn
+// by scripts/miqd_plot.py where matplotlib is installed, archive.png (Figure-4-style
+// heatmap) and curves.png (QD-score, coverage, max fitness). `--resume` continues a killed run from its
 // last checkpoint, exactly as if it had not stopped.
 //
 // The folder is locked for the run's life (miqd-run.lock) and proved writable before any
@@ -25,7 +26,6 @@
 
 #include <miqd/env/coop_point.hpp>
 #include <miqd/io/checkpoint.hpp>
-#include <miqd/io/progress.hpp>
 
 #include <unistd.h>
 #ifdef MIQD_HAS_MUJOCO
@@ -37,6 +37,8 @@
 #include "run/config.hpp"
 #include "run/folder.hpp"
 #include "run/output.hpp"
+#include "run/plots.hpp"
+#include "run/progress.hpp"
 
 namespace {
 
@@ -126,7 +128,7 @@ void print_help() {
   std::printf(
       "usage: miqd-run [--flag value ...]\n\n"
       "Trains a quality-diversity multi-agent algorithm and writes config.json, metrics.csv,\n"
-      "checkpoint.bin, archive.png and curves.png into the output folder.\n\nflags:\n");
+      "checkpoint.bin, archive/ (NumPy files), archive.png and curves.png into the output folder.\n\nflags:\n");
   for (const auto& [k, help] : run::keys()) std::printf("  --%-18s %s\n", k.c_str(), help.c_str());
   std::printf("  --%-18s %s\n", "config FILE", "JSON object with the keys above (flags win)");
   std::printf("  --%-18s %s\n", "resume", "continue the run in --out from its last checkpoint");
@@ -182,6 +184,9 @@ std::string identity(const Config& c) {
   std::ostringstream o;
   o << c.task << '|' << c.algo << '|' << c.seed << '|' << c.batch << '|' << c.init_teams << '|'
     << c.episode_length << '|' << c.archive;
+#ifdef MIQD_EXAMPLES_HAVE_JSON
+  o << '|' << run::write_params(c.params).dump();  // the hyper-parameters too
+#endif
   return o.str();
 }
 
@@ -202,7 +207,7 @@ double fitness_offset(const Config& c) {
 }
 
 template <class Algo>
-int drive(Algo& algo, const Config& cfg, const std::vector<int>& picture_bins,
+int drive(Algo& algo, const Config& cfg, const std::vector<int>& /*picture_bins*/,
           const std::vector<std::string>& axis_names, const std::string& resume_with) {
   const fs::path out = cfg.out;
   const fs::path checkpoint_path = out / "checkpoint.bin";
@@ -237,6 +242,7 @@ int drive(Algo& algo, const Config& cfg, const std::vector<int>& picture_bins,
     run::write_text_atomic(out / "config.json", run::to_json(cfg));
   }
 
+  run::Plotter plotter(out);
   auto save_checkpoint = [&] {
     miqd::io::Checkpoint ck;
     miqd::io::BinaryWriter meta;
@@ -252,13 +258,9 @@ int drive(Algo& algo, const Config& cfg, const std::vector<int>& picture_bins,
     miqd::io::write_checkpoint(checkpoint_path, ck);
     run::write_archive_folder(out / "archive", algo.archive(), algo.layout(),
                               {cfg.task, cfg.algo, cfg.seed, algo.iteration(), algo.evaluations(), axis_names});
+    plotter.update();
   };
-  const std::string title = cfg.algo + " on " + cfg.task;
   run::MetricsCsv metrics(out / "metrics.csv", algo.emitter_counts().size());
-  auto write_pictures = [&] {
-    run::write_curves(out / "curves.png", rows, title);
-    run::write_archive_png(out / "archive.png", algo.archive(), picture_bins, title, axis_names);
-  };
 
   const auto start = std::chrono::steady_clock::now();
   auto elapsed = [&] {
@@ -294,7 +296,7 @@ int drive(Algo& algo, const Config& cfg, const std::vector<int>& picture_bins,
   }
   progress.finish(fields());
   save_checkpoint();
-  write_pictures();
+  const bool pictures = plotter.finish();
   if (const int sig = g_stop_signal; sig != 0 && algo.iteration() < cfg.iterations) {
     std::fprintf(stderr,
                  "miqd-run: stopped by %s after iteration %zu of %zu; checkpoint written to %s\n"
@@ -306,8 +308,8 @@ int drive(Algo& algo, const Config& cfg, const std::vector<int>& picture_bins,
   const auto m = algo.metrics();
   std::printf("done: %zu iterations, %zu evaluations, QD-score %.6g, coverage %.4f, max fitness %.6g\n",
               algo.iteration(), algo.evaluations(), m.qd_score, m.coverage, m.max_fitness);
-  std::printf("wrote %s/{config.json,metrics.csv,checkpoint.bin,archive.png,curves.png}\n",
-              out.c_str());
+  std::printf("wrote %s/{config.json,metrics.csv,checkpoint.bin,archive/%s}\n", out.c_str(),
+              pictures ? ",archive.png,curves.png" : "");
   return 0;
 }
 
@@ -323,11 +325,14 @@ int run_task(const Config& cfg, Env env, const std::vector<std::string>& axis_na
   params.seed = cfg.seed;
   params.fitness_offset = fitness_offset(cfg);
   params.rollout.episode_length = cfg.episode_length;
+  params.rollout.action_noise = cfg.params.loop.action_noise;
+  params.actor_hidden = cfg.params.loop.actor_hidden;
+  params.init_gain = cfg.params.loop.init_gain;
 
   g_doing = "building the archive (--archive) and the algorithm (--batch, --threads)";
   return run::with_archive(shape, dims, cfg.seed, [&](auto archive, const std::vector<int>& bins) {
     return run::with_algorithm(cfg.algo, params, std::move(env), std::move(archive),
-                               run::EmitterSettings{},
+                               cfg.params.emitters,
                                [&](auto& algo) { return drive(algo, cfg, bins, axis_names, resume_with); });
   });
 }

@@ -10,9 +10,9 @@ packages=(
   doctest-dev        # unit tests
   libbenchmark-dev   # microbenchmarks
   doxygen            # API documentation
-  libpng-dev         # examples: archive heatmaps and curves
   nlohmann-json3-dev # examples: config files
   python3-numpy      # tests and docs: the archive files read by numpy
+  python3-matplotlib # miqd-run's pictures (scripts/miqd_plot.py)
   clang              # fuzz targets (libFuzzer) and the ThreadSanitizer build
   libclang-rt-14-dev # clang's sanitizer and libFuzzer runtimes (-fsanitize=fuzzer,address)
 )

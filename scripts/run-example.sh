@@ -10,4 +10,5 @@ cmake -S "$here" -B "$root/release" -DCMAKE_BUILD_TYPE=Release -DMIQD_BUILD_EXAM
 cmake --build "$root/release" -j "${MIQD_JOBS:-$(nproc)}" --target miqd-run
 out="$here/runs/example-$(date +%Y%m%d-%H%M%S)"
 "$root/release/examples/miqd-run" --task halfcheetah-2x3 --algo map-elites --out "$out" "$@"
-echo "pictures: $out/archive.png (archive heatmap) and $out/curves.png (QD-score, coverage, max fitness)"
+echo "pictures: $out/archive.png (archive heatmap) and $out/curves.png (QD-score, coverage, max fitness);"
+echo "arrays: $out/archive/ (numpy, see docs/pages/formats.md)"

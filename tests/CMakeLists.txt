@@ -103,3 +103,12 @@ add_test(NAME archive_numpy
   COMMAND ${MIQD_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python/check_archive_numpy.py $<TARGET_FILE:test_io>
     ${CMAKE_CURRENT_BINARY_DIR}/archive_numpy)
 set_tests_properties(archive_numpy PROPERTIES SKIP_RETURN_CODE 77)
+
+# The pictures (scripts/miqd_plot.py, matplotlib) of miqd-run folders: grid, CVT, nested
+# 4-D, and mean and band over two seeds.
+if(MIQD_BUILD_EXAMPLES)
+  add_test(NAME miqd_plot
+    COMMAND ${MIQD_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python/check_plot.py $<TARGET_FILE:miqd-run>
+      ${CMAKE_CURRENT_BINARY_DIR}/miqd_plot)
+  set_tests_properties(miqd_plot PROPERTIES SKIP_RETURN_CODE 77)
+endif()

@@ -1,5 +1,4 @@
-// What miqd-run writes into its output folder: metrics.csv, archive.png, curves.png and the
-// checkpoint's metric history (so that a resumed run rewrites the same metrics.csv).
+// What miqd-run writes into its output folder: metrics.csv and the checkpoint's metric history (so that a resumed run rewrites the same metrics.csv).
 #pragma once
 
 #include <cmath>
@@ -16,9 +15,7 @@
 #include <miqd/algorithm/qd_loop.hpp>
 #include <miqd/io/binary.hpp>
 #include <miqd/io/csv.hpp>
-#include <miqd/io/curves.hpp>
 #include <miqd/io/file.hpp>
-#include <miqd/io/heatmap.hpp>
 
 namespace run {
 
@@ -140,54 +137,5 @@ class MetricsCsv {
   std::vector<std::string> columns_;
   std::optional<miqd::io::CsvWriter> writer_;
 };
-
-inline void write_curves(const std::filesystem::path& path, const std::vector<Row>& rows,
-                         const std::string& title) {
-  std::vector<double> x, qd, cov, best;
-  for (const auto& r : rows) {
-    x.push_back(static_cast<double>(r.iteration));
-    qd.push_back(r.qd_score);
-    cov.push_back(r.coverage);
-    best.push_back(std::isfinite(r.max_fitness) ? r.max_fitness
-                                                : std::numeric_limits<double>::quiet_NaN());
-  }
-  miqd::io::CurvesOptions options;
-  options.title = title;
-  miqd::io::write_qd_curves_png(path, x, qd, cov, best, options);
-}
-
-/**
- * Archive picture in the style of the MIQD paper's Figure 4. Elites are binned on a regular
- * grid over the descriptor box: for a grid archive the archive's own cells (so the picture
- * is the archive), for a CVT archive `cvt_bins` bins per dimension, each showing the best
- * elite whose descriptor falls in it. Descriptors with more than two dimensions are drawn
- * as nested 2-D grids (see miqd::io::render_heatmap).
- */
-template <class Archive>
-void write_archive_png(const std::filesystem::path& path, const Archive& archive,
-                       std::vector<int> bins, const std::string& title,
-                       const std::vector<std::string>& axis_names) {
-  const std::size_t dims = archive.descriptor_size();
-  std::vector<double> lower(dims, 0.0), upper(dims, 1.0);
-  std::size_t cells = 1;
-  for (int b : bins) cells *= static_cast<std::size_t>(b);
-  std::vector<double> values(cells, std::numeric_limits<double>::quiet_NaN());
-  for (auto cell : archive.occupied_cells()) {
-    const auto d = archive.descriptor(cell);
-    std::size_t index = 0;
-    for (std::size_t k = 0; k < dims; ++k) {
-      const double u = (d[k] - lower[k]) / (upper[k] - lower[k]);
-      long i = static_cast<long>(std::floor(u * bins[k]));
-      i = std::clamp(i, 0L, static_cast<long>(bins[k]) - 1);
-      index = index * static_cast<std::size_t>(bins[k]) + static_cast<std::size_t>(i);
-    }
-    const double f = archive.fitness(cell);
-    if (std::isnan(values[index]) || f > values[index]) values[index] = f;
-  }
-  miqd::io::HeatmapOptions options;
-  options.title = title;
-  options.axis_names = axis_names;
-  miqd::io::write_heatmap_png(path, values, bins, lower, upper, options);
-}
 
 }  // namespace run

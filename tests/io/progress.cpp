@@ -1,7 +1,7 @@
 #include <doctest/doctest.h>
 
-#include <miqd/io/format.hpp>
-#include <miqd/io/progress.hpp>
+#include "../../examples/run/format.hpp"
+#include "../../examples/run/progress.hpp"
 
 #include <limits>
 #include <sstream>
@@ -117,4 +117,16 @@ TEST_CASE("progress: plain mode prints one line per 10 % step, then the final li
   std::fclose(f);
   CHECK(count(back, "\n") == 3);  // first update (25 %), 50 %, 100 %; finish adds nothing new
   CHECK(back.find("[#-]  50.0% 2/4") != std::string::npos);
+}
+
+TEST_CASE("format: number labels") {
+  CHECK(miqd::io::format_number(812.0) == "812");
+  CHECK(miqd::io::format_number(20000.0) == "20000");
+  CHECK(miqd::io::format_number(0.3125) == "0.3125");
+  CHECK(miqd::io::format_number(0.31) == "0.31");
+  CHECK(miqd::io::format_number(1234567.5) == "1.235e+06");
+  CHECK(miqd::io::format_number(-4.5e-5) == "-4.5e-05");
+  CHECK(miqd::io::format_number(-0.0) == "0");
+  CHECK(miqd::io::format_number(std::numeric_limits<double>::quiet_NaN()) == "nan");
+  CHECK(miqd::io::format_number(-std::numeric_limits<double>::infinity()) == "-inf");
 }
