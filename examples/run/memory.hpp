@@ -41,7 +41,7 @@ inline std::uint64_t plus(std::uint64_t a, std::uint64_t b) { return a > UINT64_
 
 /// The configuration values and sizes the estimate needs.
 struct MemoryInputs {
-  std::size_t cells = 0;                   ///< archive capacity (--archive)
+  std::uint64_t cells = 0;                 ///< archive capacity (--archive; see archive_cells())
   bool cvt = false;                        ///< a CVT archive also keeps its centroids
   std::size_t descriptor_size = 0;         ///< floats per descriptor
   std::size_t solution_size = 0;           ///< floats per solution: a whole team's parameters
@@ -96,6 +96,15 @@ inline MemoryEstimate estimate_memory(const MemoryInputs& in) {
   return e;
 }
 
+/// Cells of an --archive shape (run::ArchiveShape's counts): the product of a grid's
+/// counts, saturating, or a CVT's one count.
+inline std::uint64_t archive_cells(const std::vector<std::size_t>& counts, bool cvt) {
+  if (cvt) return counts.empty() ? 0 : counts[0];
+  std::uint64_t cells = 1;
+  for (const std::size_t n : counts) cells = detail::product({cells, n});
+  return cells;
+}
+
 /// Replay buffers of miqd-run's algorithms: one per policy-gradient emitter (QD-PG has a
 /// quality and a diversity one), none for MAP-Elites.
 inline std::size_t replay_buffers_of(const std::string& algo) {
@@ -110,7 +119,7 @@ inline std::size_t replay_buffers_of(const std::string& algo) {
  * the feature size: DCG-ME keeps both; the others, fewer).
  */
 template <class Env>
-MemoryInputs memory_inputs(const Env& env, const std::string& algo, std::size_t cells, bool cvt,
+MemoryInputs memory_inputs(const Env& env, const std::string& algo, std::uint64_t cells, bool cvt,
                            std::size_t batch, std::size_t init_teams, std::size_t episode_length,
                            const std::vector<std::size_t>& actor_hidden,
                            std::size_t replay_capacity = miqd::rl::ReplayBuffer<>::default_capacity) {

@@ -63,6 +63,10 @@ TEST_CASE("run memory: a run larger than MemAvailable is refused, naming the lar
   CHECK(why.find("archive (--archive) " + std::to_string(part(e, "archive")) + " bytes") != std::string::npos);
   CHECK(why.find("replay buffers (--algo) 400000000 bytes") != std::string::npos);
 
+  CHECK(run::archive_cells({60000, 60000}, false) == in.cells);
+  CHECK(run::archive_cells({4096}, true) == 4096);
+  CHECK(run::archive_cells({1u << 20, 1u << 20, 1u << 20, 1u << 20}, false) == UINT64_MAX);  // 2^80
+
   // It fits, or nothing is known about the machine: no refusal.
   CHECK(run::memory_refusal(run::estimate_memory(pga_me_halfcheetah()), std::uint64_t{4} << 30).empty());
   CHECK(run::memory_refusal(e, std::nullopt).empty());
