@@ -32,14 +32,28 @@ inline const std::vector<std::string>& algorithm_names() {
   return names;
 }
 
-/// Emitter hyper-parameters of the gradient algorithms; the library's defaults unless set.
+/// Emitter hyper-parameters of every algorithm; the library's defaults unless set.
 struct EmitterSettings {
+  miqd::algorithm::GaEmitterParams ga{};      ///< the genetic emitter of every algorithm (its share is the algorithm's)
   miqd::algorithm::PgEmitterParams pg{};      ///< PGA-ME's PG emitter and both QD-PG emitters (QD-PG's shares are its own)
   miqd::algorithm::DcgEmitterParams dcg{};    ///< DCG-ME's gradient emitter
   miqd::algorithm::MiqdEmitterParams miqd{};  ///< MIQD's gradient emitter
   miqd::descriptor::FragmentParams fragments{};  ///< MIQD's fragment window K
   std::size_t target_teams = 3;               ///< MIQD's N_K nearest (or N-hat random) target teams
   miqd::algorithm::CemEmitterParams cem{};    ///< MIQD's team CEM
+};
+
+/// The loop's network and exploration settings that are not flags.
+struct LoopSettings {
+  std::vector<std::size_t> actor_hidden{64, 64};  ///< hidden widths of every agent's actor
+  double init_gain = 1.7320508075688772;          ///< gain of the initial teams' fan-in initialisation
+  double action_noise = 0.0;                      ///< sd of the evaluation's action noise (0: deterministic)
+};
+
+/// Everything the "params" object of a config can set (see run/params.hpp).
+struct AlgorithmSettings {
+  LoopSettings loop{};         ///< the loop's networks and exploration
+  EmitterSettings emitters{};  ///< every emitter's hyper-parameters
 };
 
 /// An archive as the --archive flag describes it.
@@ -57,12 +71,15 @@ int with_algorithm(const std::string& name, const miqd::algorithm::LoopParams& p
                    Archive archive, const EmitterSettings& settings, Use&& use) {
   namespace alg = miqd::algorithm;
   if (name == "map-elites") {
-    alg::MapElitesMA<Env, Archive> algo(params, std::move(env), std::move(archive));
+    auto ga = settings.ga;
+    ga.share = 1.0;
+    alg::MapElitesMA<Env, Archive> algo(params, std::move(env), std::move(archive),
+                                        std::tuple<alg::GaEmitter>(alg::GaEmitter(ga)));
     return use(algo);
   }
   if (name == "pga-me") {
     alg::PgaMapElitesMA<Env, Archive> algo(params, std::move(env), std::move(archive),
-                                           alg::pga_me_emitters(settings.pg));
+                                           alg::pga_me_emitters(settings.pg, settings.ga));
     return use(algo);
   }
   if (name == "qd-pg") {
@@ -70,8 +87,10 @@ int with_algorithm(const std::string& name, const miqd::algorithm::LoopParams& p
     auto quality = settings.pg, diversity = settings.pg;
     quality.share = 0.34;
     diversity.share = 0.33;
+    auto ga = settings.ga;
+    ga.share = 0.33;
     alg::QdPgMA<Env, Archive> algo(params, std::move(env), std::move(archive),
-                                   alg::qd_pg_emitters(quality, diversity, {.share = 0.33}));
+                                   alg::qd_pg_emitters(quality, diversity, ga));
     return use(algo);
   }
   if (name == "dcg-me") {
@@ -83,7 +102,7 @@ int with_algorithm(const std::string& name, const miqd::algorithm::LoopParams& p
       dcg.reward_offset = -params.fitness_offset / steps;
     }
     alg::DcgMapElitesMA<Env, Archive> algo(params, std::move(env), std::move(archive),
-                                           alg::dcg_me_emitters(dcg));
+                                           alg::dcg_me_emitters(dcg, settings.ga));
     return use(algo);
   }
   // MIQD and its ablations: one alias each, the gradient emitter's parts built here.
@@ -101,7 +120,7 @@ int with_algorithm(const std::string& name, const miqd::algorithm::LoopParams& p
     Algo algo(params, std::move(env), std::move(archive),
               alg::miqd_emitters(Gradient(settings.miqd, std::move(descriptor),
                                           Candidates(settings.target_teams)),
-                                 settings.cem));
+                                 settings.cem, settings.ga));
     return use(algo);
   };
   if (name == "miqd") return miqd(std::type_identity<alg::Miqd<Env, Archive>>{});

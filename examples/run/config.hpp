@@ -17,18 +17,15 @@
 #include <thread>
 #include <vector>
 
+#include "run/algorithms.hpp"
+#include "run/usage_error.hpp"
 #ifdef MIQD_EXAMPLES_HAVE_JSON
 #include <nlohmann/json.hpp>
 
-#include "run/algorithms.hpp"
+#include "run/params.hpp"
 #endif
 
 namespace run {
-
-/// Raised for anything wrong on the command line or in the config file.
-struct UsageError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
 
 /// Everything miqd-run needs, as resolved from defaults, the config file and the flags.
 struct Config {
@@ -44,6 +41,9 @@ struct Config {
   std::string out = "runs/latest";
   std::size_t checkpoint_every = 20;
   bool resume = false;
+  /// Every algorithm hyper-parameter, set by the config file's "params" object
+  /// (run/params.hpp lists the keys) and written back into config.json.
+  AlgorithmSettings params{};
 };
 
 /// The most worker threads --threads accepts: 4 per hardware thread (at least 4). More
@@ -151,6 +151,10 @@ inline void load_file(Config& c, const std::string& path) {
       c.resume = v.get<bool>();
       continue;
     }
+    if (it.key() == "params") {
+      read_params(c.params, v, where + ": params");
+      continue;
+    }
     std::string value;
     if (v.is_string()) value = v.get<std::string>();
     else if (v.is_number_unsigned()) value = std::to_string(v.get<std::uint64_t>());
@@ -188,8 +192,16 @@ inline std::string to_json(const Config& c) {
     << ",\n  \"seed\": " << c.seed << ",\n  \"iterations\": " << c.iterations << ",\n  \"batch\": " << c.batch
     << ",\n  \"init-teams\": " << c.init_teams << ",\n  \"episode-length\": " << c.episode_length
     << ",\n  \"threads\": " << c.threads << ",\n  \"archive\": " << json_string(c.archive)
-    << ",\n  \"out\": " << json_string(c.out) << ",\n  \"checkpoint-every\": " << c.checkpoint_every
-    << "\n}\n";
+    << ",\n  \"out\": " << json_string(c.out) << ",\n  \"checkpoint-every\": " << c.checkpoint_every;
+#ifdef MIQD_EXAMPLES_HAVE_JSON
+  // Every hyper-parameter as resolved, so that the folder says exactly what ran.
+  std::string params = write_params(c.params).dump(2);
+  for (std::size_t at = params.find('\n'); at != std::string::npos; at = params.find('\n', at + 3)) {
+    params.replace(at, 1, "\n  ");
+  }
+  o << ",\n  \"params\": " << params;
+#endif
+  o << "\n}\n";
   return o.str();
 }
 
