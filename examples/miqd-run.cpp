@@ -35,6 +35,7 @@
 #include "run/algorithms.hpp"
 #include "run/archive_files.hpp"
 #include "run/config.hpp"
+#include "run/memory.hpp"
 #include "run/folder.hpp"
 #include "run/output.hpp"
 #include "run/plots.hpp"
@@ -328,6 +329,18 @@ int run_task(const Config& cfg, Env env, const std::vector<std::string>& axis_na
   params.rollout.action_noise = cfg.params.loop.action_noise;
   params.actor_hidden = cfg.params.loop.actor_hidden;
   params.init_gain = cfg.params.loop.init_gain;
+
+  // Refuse before allocating what the machine cannot hold, naming the flags that size it.
+  const auto& em = cfg.params.emitters;
+  const std::size_t capacity = cfg.algo == "dcg-me"                   ? em.dcg.buffer_capacity
+                               : cfg.algo.rfind("miqd", 0) == 0       ? em.miqd.buffer_capacity
+                                                                      : em.pg.buffer_capacity;
+  const auto need = run::estimate_memory(run::memory_inputs(
+      env, cfg.algo, run::archive_cells(shape.cells, shape.cvt), shape.cvt, cfg.batch, cfg.init_teams,
+      cfg.episode_length, params.actor_hidden, capacity));
+  if (const std::string why = run::memory_refusal(need, run::mem_available()); !why.empty()) {
+    throw UsageError(why);
+  }
 
   g_doing = "building the archive (--archive) and the algorithm (--batch, --threads)";
   return run::with_archive(shape, dims, cfg.seed, [&](auto archive, const std::vector<int>& bins) {

@@ -152,6 +152,8 @@ class OutputFolder {
       if (exists_at(dir_ / name))
         found += (found.empty() ? "" : ", ") + name;
     }
+    // The archive's .npy folder is a run file too.
+    if (exists_at(dir_ / kArchiveDir)) found += (found.empty() ? "" : ", ") + std::string(kArchiveDir) + "/";
     if (!found.empty())
       throw UsageError(where + " already holds run files (" + found +
                        "); use --resume to continue that run, --force to delete them and start over, or "
@@ -166,7 +168,13 @@ class OutputFolder {
         if (ec) throw FolderError(where + ": --force cannot delete '" + (dir_ / file).string() + "': " + ec.message());
       }
     }
+    std::error_code ec;
+    std::filesystem::remove_all(dir_ / kArchiveDir, ec);
+    if (ec) throw FolderError(where + ": --force cannot delete '" + (dir_ / kArchiveDir).string() + "': " + ec.message());
   }
+
+  // Where the archive's .npy files and archive.json go (run/archive_files.hpp).
+  static constexpr const char* kArchiveDir = "archive";
 
   std::filesystem::path dir_;
   int fd_ = -1;

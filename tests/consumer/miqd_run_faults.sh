@@ -63,16 +63,16 @@ folder)
   # 6. Any run file, not only checkpoint.bin, means: refuse without --resume or --force.
   mkdir -p "$work/prev-only" "$work/foreign"
   printf 'not ours\n' >"$work/prev-only/checkpoint.bin.prev"
-  printf '{"mine": 1}\n' >"$work/foreign/config.json"
+  printf '{"foreign-marker": 1}\n' >"$work/foreign/config.json"
   printf 'a,b\n1,2\n' >"$work/foreign/metrics.csv"
   expect_refusal "checkpoint.bin.prev only" 2 "checkpoint.bin.prev" -- \
     "${common[@]}" --iterations 2 --out "$work/prev-only"
   expect_refusal "foreign config.json" 2 "--force" -- "${common[@]}" --iterations 2 --out "$work/foreign"
-  grep -q mine "$work/foreign/config.json" || fail "a refused start changed config.json"
+  grep -q foreign-marker "$work/foreign/config.json" || fail "a refused start changed config.json"
   expect_refusal "--force with --resume" 2 "--force and --resume" -- \
     "${common[@]}" --out "$work/foreign" --force --resume
   "$run" "${common[@]}" --iterations 2 --out "$work/foreign" --force >/dev/null 2>&1 || fail "--force run failed"
-  grep -q mine "$work/foreign/config.json" && fail "--force kept the old config.json"
+  grep -q foreign-marker "$work/foreign/config.json" && fail "--force kept the old config.json"
   [[ $("$run" --help) == *--force* ]] || fail "--help does not document --force"
 
   # 8 and 7. Reference run, and a run split at 6 whose checkpoint.bin is then damaged.
@@ -206,13 +206,17 @@ config)
   expect_refusal "--out empty" 2 "--out" -- "${common[@]}" --out ""
   expect_refusal "grid trailing x" 2 "--archive 'grid:8x8x'" -- "${common[@]}" --archive grid:8x8x --out "$work/g"
   expect_refusal "grid empty count" 2 "--archive 'grid:8xx8'" -- "${common[@]}" --archive grid:8xx8 --out "$work/g"
-  # 5. An archive too big for the memory the process may use: said in words, with the flag.
+  # 5. An archive larger than the machine's memory is refused before anything is allocated,
+  # with the bytes of each part and the flag to change.
+  expect_refusal "archive larger than memory" 2 "The largest is the archive: make --archive smaller" -- \
+    "${common[@]}" --archive grid:60000x60000 --iterations 1 --out "$work/big"
+  # One that passes the estimate but not the process's memory limit is still explained.
   (
     ulimit -v 4000000
     expect_refusal "archive out of memory" 1 "out of memory while building the archive (--archive)" -- \
-      "${common[@]}" --archive grid:60000x60000 --iterations 1 --out "$work/big"
+      "${common[@]}" --archive grid:400x400 --iterations 1 --out "$work/big2"
     ((failures == 0))
-  ) || fail "an archive too big for memory was not explained"
+  ) || fail "an archive too big for the memory limit was not explained"
   if "$run" --config /dev/null 2>&1 | grep -q "no JSON support"; then
     echo "skipped: config file cases (this miqd-run has no JSON support)"
   else
@@ -227,6 +231,23 @@ config)
     expect_refusal "config threads" 2 "key 'threads'" -- --config "$work/threads.json" --out "$work/c"
     printf '{"bogus": 1}\n' >"$work/bogus.json"
     expect_refusal "config unknown key" 2 "unknown key 'bogus'" -- --config "$work/bogus.json" --out "$work/c"
+    # Algorithm hyper-parameters: wrong types and unknown keys are named by their path...
+    printf '{"params": {"miqd": {"mi_weight": "high"}}}\n' >"$work/ptype.json"
+    expect_refusal "params wrong type" 2 "params.miqd.mi_weight must be a finite number" -- \
+      --config "$work/ptype.json" --out "$work/c"
+    printf '{"params": {"pg": {"matd3": {"bogus": 1}}}}\n' >"$work/pkey.json"
+    expect_refusal "params unknown key" 2 "params.pg.matd3: unknown key 'bogus'" -- \
+      --config "$work/pkey.json" --out "$work/c"
+    # ... and the ones given reach the run (the archive's actors) and its config.json.
+    printf '{"params": {"loop": {"actor_hidden": [8]}, "miqd": {"mi_weight": 0.5, "critic_steps": 5}}}\n' \
+      >"$work/p.json"
+    "$run" --config "$work/p.json" "${common[@]}" --algo miqd --iterations 2 --out "$work/p" >/dev/null 2>&1 ||
+      fail "a run with params failed"
+    grep -q '"mi_weight": 0.5' "$work/p/config.json" || fail "config.json lacks the params given: $(cat "$work/p/config.json")"
+    grep -q '"sizes": \[[0-9]*, 8, [0-9]*\]' "$work/p/archive/archive.json" ||
+      fail "the actors do not have the hidden size given: $(cat "$work/p/archive/archive.json")"
+    "$run" --config "$work/p/config.json" --out "$work/p" --resume --iterations 3 >/dev/null 2>&1 ||
+      fail "a run with params does not resume from its own config.json"
     # config.json is valid JSON even for an --out with quotes and backslashes, and reads back.
     odd="$work/odd \"name\" \\ here"
     "$run" "${common[@]}" --iterations 1 --out "$odd" >/dev/null 2>&1 || fail "run in an odd folder name failed"
