@@ -347,7 +347,7 @@ int run_task(const Config& cfg, Env env, const std::vector<std::string>& axis_na
     return run::with_algorithm(cfg.algo, params, std::move(env), std::move(archive),
                                cfg.params.emitters,
                                [&](auto& algo) { return drive(algo, cfg, bins, axis_names, resume_with); });
-  });
+  }, stderr);
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
+#include <cstdio>
 #include <stdexcept>
 #include <string>
 #include <tuple>
@@ -140,13 +141,22 @@ int with_algorithm(const std::string& name, const miqd::algorithm::LoopParams& p
  * or for a CVT its elites binned on 32 bins per dimension (2-D) or 8 (more).
  */
 template <class Use>
-int with_archive(const ArchiveShape& shape, std::size_t dims, std::uint64_t seed, Use&& use) {
+int with_archive(const ArchiveShape& shape, std::size_t dims, std::uint64_t seed, Use&& use,
+                 std::FILE* progress = nullptr) {
   if (shape.cvt) {
     std::vector<int> bins(dims, dims <= 2 ? 32 : 8);
-    return use(miqd::archive::Cvt({.num_cells = shape.cells.at(0), .dims = dims,
-                                   .num_samples = std::max<std::size_t>(50000, 20 * shape.cells[0]),
-                                   .seed = seed}, 1),
-               bins);
+    const miqd::archive::CvtParams cvt{.num_cells = shape.cells.at(0), .dims = dims,
+                                       .num_samples = std::max<std::size_t>(50000, 20 * shape.cells[0]),
+                                       .seed = seed};
+    // A large CVT takes a while: say how far its k-means is, on one rewritten line.
+    miqd::archive::CvtTessellation tessellation(cvt, [&](std::size_t done, std::size_t total) {
+      if (!progress) return;
+      std::fprintf(progress, "\rbuilding the CVT archive (%zu cells): k-means iteration %zu of at most %zu",
+                   cvt.num_cells, done, total);
+      std::fflush(progress);
+    });
+    if (progress) std::fprintf(progress, "\n");
+    return use(miqd::archive::Cvt(std::move(tessellation), 1), bins);
   }
   std::vector<int> bins(shape.cells.begin(), shape.cells.end());
   return use(miqd::archive::Grid({.cells_per_dim = shape.cells}, 1), bins);

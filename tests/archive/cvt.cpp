@@ -4,7 +4,9 @@
 #include <miqd/core/error.hpp>
 #include <miqd/core/rng.hpp>
 
+#include <algorithm>
 #include <limits>
+#include <utility>
 #include <vector>
 
 #include "support/seed.hpp"
@@ -133,4 +135,21 @@ TEST_CASE("Cvt: bad parameters throw ConfigError") {
   CHECK_THROWS_AS(CvtTessellation(CvtParams{.num_cells = 10, .dims = 2, .lower = {0.0, 1.0},
                                             .upper = {1.0, 1.0}, .num_samples = 20}),
                   miqd::ConfigError);
+}
+
+TEST_CASE("CvtTessellation: progress is reported after each k-means iteration, same centroids") {
+  const miqd::archive::CvtParams p{.num_cells = 40, .dims = 3, .num_samples = 4000, .kmeans_iterations = 12, .seed = 9};
+  std::vector<std::pair<std::size_t, std::size_t>> calls;
+  const miqd::archive::CvtTessellation with(p, [&](std::size_t done, std::size_t total) {
+    calls.emplace_back(done, total);
+  });
+  const miqd::archive::CvtTessellation without(p);
+  REQUIRE_FALSE(calls.empty());
+  CHECK(calls.size() <= 12);
+  for (std::size_t i = 0; i < calls.size(); ++i) {
+    CHECK(calls[i].first == i + 1);
+    CHECK(calls[i].second == 12);
+  }
+  const auto a = with.centroids(), b = without.centroids();
+  CHECK(std::equal(a.begin(), a.end(), b.begin(), b.end()));
 }

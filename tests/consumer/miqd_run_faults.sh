@@ -144,7 +144,10 @@ kill)
   done
   wait "$pid" || fail "watched run failed"
   echo "read metrics.csv $reads times during the run"
-  for delay in 0.05 0.2 0.5 0.9 1.4 2.0; do
+  # Twenty moments spread over the run (a checkpoint is written at every iteration, so many
+  # land during a write); pictures are off to keep each resume short.
+  export MIQD_PLOT_SCRIPT=/nonexistent/miqd_plot.py
+  for delay in 0.03 0.07 0.12 0.18 0.25 0.31 0.38 0.46 0.55 0.63 0.72 0.81 0.93 1.04 1.17 1.29 1.43 1.58 1.74 1.9; do
     out="$work/killed-$delay"
     "$run" "${args[@]}" --out "$out" >/dev/null 2>&1 &
     pid=$!

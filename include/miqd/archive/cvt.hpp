@@ -8,6 +8,7 @@
 #include <array>
 #include <bit>
 #include <cmath>
+#include <concepts>
 #include <cstddef>
 #include <cstdint>
 #include <limits>
@@ -76,7 +77,19 @@ class CvtTessellation {
    * @throws miqd::ConfigError on zero cells or dimension, num_samples < num_cells, bounds of
    *         the wrong size, non-finite bounds or lower >= upper.
    */
-  explicit CvtTessellation(CvtParams params) : p_(std::move(params)) {
+  explicit CvtTessellation(CvtParams params)
+      : CvtTessellation(std::move(params), [](std::size_t, std::size_t) {}) {}
+
+  /**
+   * @brief As above, reporting progress: a large CVT takes a while to build (16384 cells
+   * in 4-D: about a minute), and a program can say so.
+   * @param params as above.
+   * @param progress called as `progress(done, total)` after each Lloyd iteration, with
+   *        total = kmeans_iterations (the build may stop early, when no sample moves).
+   */
+  template <class Progress>
+    requires std::invocable<Progress&, std::size_t, std::size_t>
+  CvtTessellation(CvtParams params, Progress progress) : p_(std::move(params)) {
     validate();
     Rng rng(p_.seed);
     const std::size_t d = p_.dims;
@@ -99,6 +112,7 @@ class CvtTessellation {
         changed |= (c != assign[i]);
         assign[i] = c;
       }
+      progress(it + 1, p_.kmeans_iterations);
       if (!changed) break;
       std::fill(sums.begin(), sums.end(), 0.0);
       std::fill(counts.begin(), counts.end(), std::size_t{0});
