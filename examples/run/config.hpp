@@ -17,12 +17,12 @@
 #include <thread>
 #include <vector>
 
-#include "run/algorithms.hpp"
-#include "run/usage_error.hpp"
+#include "algorithms.hpp"
+#include "usage_error.hpp"
 #ifdef MIQD_EXAMPLES_HAVE_JSON
 #include <nlohmann/json.hpp>
 
-#include "run/params.hpp"
+#include "params.hpp"
 #endif
 
 namespace run {

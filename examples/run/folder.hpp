@@ -17,7 +17,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include "run/config.hpp"
+#include "config.hpp"
 
 namespace run {
 

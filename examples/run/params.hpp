@@ -13,8 +13,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "run/algorithms.hpp"
-#include "run/usage_error.hpp"
+#include "algorithms.hpp"
+#include "usage_error.hpp"
 
 namespace run {
 
