@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <charconv>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <fstream>
@@ -37,7 +38,7 @@ struct Config {
   std::size_t init_teams = 64;
   std::size_t episode_length = 250;
   std::size_t threads = 2;
-  std::string archive = "grid:32x32";
+  std::string archive = "auto";
   std::string out = "runs/latest";
   std::size_t checkpoint_every = 20;
   bool resume = false;
@@ -65,7 +66,8 @@ inline const std::vector<std::pair<std::string, std::string>>& keys() {
       {"episode-length", "control steps per episode"},
       {"threads", "worker threads for evaluation and policy-gradient variation (at most 4 per\n"
                   "                       hardware thread: " + std::to_string(max_threads()) + " here)"},
-      {"archive", "archive shape: grid:AxB[x...] or cvt:N"},
+      {"archive", "archive shape: grid:AxB[x...], grid:N (N per dimension), cvt:N, or auto: a grid of\n"
+                  "                       about 1024 cells for the task's descriptor (32x32 in 2-D, 6x6x6x6 in 4-D)"},
       {"out", "output folder"},
       {"checkpoint-every", "iterations between checkpoints (0: only after initialisation and at the end)"},
   };
@@ -207,10 +209,17 @@ inline std::string to_json(const Config& c) {
 
 inline ArchiveShape parse_archive(const std::string& s, std::size_t descriptor_dims) {
   ArchiveShape a;
+  if (s == "auto") {
+    // About 1024 cells whatever the descriptor's dimension, as the paper's 32 x 32 grid
+    // for two feet: n per dimension with n^d closest to 1024.
+    const double n = std::round(std::pow(1024.0, 1.0 / static_cast<double>(std::max<std::size_t>(descriptor_dims, 1))));
+    a.cells.assign(descriptor_dims, std::max<std::size_t>(2, static_cast<std::size_t>(n)));
+    return a;
+  }
   auto fail = [&](const std::string& why) {
     throw UsageError("--archive '" + s + "': " + why +
                      "; accepted: grid:AxB[x...] (one count per descriptor dimension, here " +
-                     std::to_string(descriptor_dims) + ") or cvt:N");
+                     std::to_string(descriptor_dims) + "), grid:N, cvt:N or auto");
   };
   const auto colon = s.find(':');
   if (colon == std::string::npos) fail("missing ':'");

@@ -251,6 +251,11 @@ config)
       fail "the actors do not have the hidden size given: $(cat "$work/p/archive/archive.json")"
     "$run" --config "$work/p/config.json" --out "$work/p" --resume --iterations 3 >/dev/null 2>&1 ||
       fail "a run with params does not resume from its own config.json"
+    # The default archive fits every task: Ant's four feet get a 4-D grid of about 1024 cells.
+    "$run" --task ant-4x2 --iterations 1 --init-teams 4 --episode-length 10 --out "$work/ant" >/dev/null 2>&1 ||
+      fail "the default archive does not fit ant-4x2"
+    grep -q '"cells_per_dim": \[6, 6, 6, 6\]' "$work/ant/archive/archive.json" ||
+      fail "ant-4x2's default archive is not 6x6x6x6: $(cat "$work/ant/archive/archive.json")"
     # config.json is valid JSON even for an --out with quotes and backslashes, and reads back.
     odd="$work/odd \"name\" \\ here"
     "$run" "${common[@]}" --iterations 1 --out "$odd" >/dev/null 2>&1 || fail "run in an odd folder name failed"
