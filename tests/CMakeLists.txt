@@ -68,6 +68,8 @@ add_test(NAME consumer_install
 
 # The program a user runs: exact resume, refused corrupt checkpoints, refused bad flags.
 if(MIQD_BUILD_EXAMPLES)
+  # A component of the user's own plugged into MIQD by one template argument.
+  add_test(NAME example_custom_part COMMAND $<TARGET_FILE:custom-part>)
   # PGA-ME trains its critic for 300 steps per iteration: fewer iterations keep it short.
   set(miqd_run_iterations_map-elites 30 17)
   set(miqd_run_iterations_pga-me 7 5)
