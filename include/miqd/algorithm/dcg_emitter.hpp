@@ -153,8 +153,13 @@ class DcgEmitter {
     for (std::size_t k = 0; k < p_.critic_steps; ++k) {
       buffer_->sample(batch_, mp.batch_size, rng);
       relabelled_rewards(batch_, rewards_);
-      // The conditioned actors read [o_a; d'], the critic d'.
-      conditioned_batch_ = batch_;
+      // The conditioned actors read [o_a; d'], the critic d'; only the fields the critic and
+      // actor steps read are copied.
+      conditioned_batch_.states = batch_.states;
+      conditioned_batch_.actions = batch_.actions;
+      conditioned_batch_.dones = batch_.dones;
+      conditioned_batch_.next_states = batch_.next_states;
+      conditioned_batch_.slots = batch_.slots;
       rl::conditioned_inputs<float>(*plain_, batch_.observations, batch_.fragment_descriptors,
                                     conditioned_batch_.observations);
       rl::conditioned_inputs<float>(*plain_, batch_.next_observations, batch_.fragment_descriptors,
