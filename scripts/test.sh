@@ -53,7 +53,7 @@ cmake -S "$here" -B "$root/fuzz" -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE
 cmake --build "$root/fuzz" -j "$jobs" --target "${fuzz_targets[@]/#/fuzz_}"
 for t in "${fuzz_targets[@]}"; do
   # New inputs go to the scratch folder (the first one), never into the committed corpus.
-  work="$root/fuzz/work/$t"
+  work="$root/fuzz/scratch/$t"
   rm -rf "$work" && mkdir -p "$work/new"
   if ! ASAN_OPTIONS=detect_leaks=1 "$root/fuzz/tests/fuzz/fuzz_$t" -max_total_time="$fuzz_seconds" \
        -timeout=5 -rss_limit_mb=2048 -print_final_stats=1 -artifact_prefix="$work/" \

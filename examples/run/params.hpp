@@ -74,6 +74,24 @@ class ParamsReader {
     }
     x = std::move(out);
   }
+  static void read(const nlohmann::json& v, const std::string& what, std::vector<double>& x) {
+    if (!v.is_array()) throw UsageError(what + " must be an array of numbers, got " + v.dump());
+    std::vector<double> out;
+    for (const auto& e : v) {
+      if (!e.is_number() || !std::isfinite(e.get<double>())) {
+        throw UsageError(what + " must hold finite numbers, got " + v.dump());
+      }
+      out.push_back(e.get<double>());
+    }
+    x = std::move(out);
+  }
+  static void read(const nlohmann::json& v, const std::string& what, miqd::intrinsic::DescriptorSource& x) {
+    const std::string s = v.is_string() ? v.get<std::string>() : std::string();
+    if (s == "feature") x = miqd::intrinsic::DescriptorSource::feature;
+    else if (s == "fragment") x = miqd::intrinsic::DescriptorSource::fragment;
+    else if (s == "episode") x = miqd::intrinsic::DescriptorSource::episode;
+    else throw UsageError(what + " must be \"feature\", \"fragment\" or \"episode\", got " + v.dump());
+  }
   static void read(const nlohmann::json& v, const std::string& what, miqd::algorithm::TargetDescriptor& x) {
     const std::string s = v.is_string() ? v.get<std::string>() : std::string();
     if (s == "archive_elite") x = miqd::algorithm::TargetDescriptor::archive_elite;
@@ -94,6 +112,10 @@ class ParamsWriter {
   void operator()(const char* key, const T& field) {
     if constexpr (std::is_same_v<T, miqd::algorithm::TargetDescriptor>) {
       j_[key] = field == miqd::algorithm::TargetDescriptor::archive_elite ? "archive_elite" : "uniform_box";
+    } else if constexpr (std::is_same_v<T, miqd::intrinsic::DescriptorSource>) {
+      j_[key] = field == miqd::intrinsic::DescriptorSource::feature    ? "feature"
+                : field == miqd::intrinsic::DescriptorSource::fragment ? "fragment"
+                                                                       : "episode";
     } else {
       j_[key] = field;
     }
@@ -153,6 +175,7 @@ void fields_pg(V& v, P& p) {
     s("capacity", p.novelty.capacity);
     s("threshold", p.novelty.threshold);
     s("scale", p.novelty.scale);
+    s("source", p.novelty.source);
   });
   v("half_window", p.fragments.half_window);
 }
@@ -164,6 +187,8 @@ void fields_dcg(V& v, P& p) {
   v("buffer_capacity", p.buffer_capacity);
   v("lengthscale", p.lengthscale);
   v("reward_offset", p.reward_offset);
+  v("descriptor_lower", p.descriptor_lower);
+  v("descriptor_upper", p.descriptor_upper);
   v.object("matd3", [&](auto& s) { fields_matd3(s, p.matd3); });
   v.object("policy_gradient", [&](auto& s) { fields_pg_operator(s, p.policy_gradient); });
 }
