@@ -11,6 +11,7 @@ packages=(
   libbenchmark-dev   # microbenchmarks
   doxygen            # API documentation
   nlohmann-json3-dev # examples: config files
+  libcli11-dev       # examples: miqd-run's command line
   python3-numpy      # tests and docs: the archive files read by numpy
   python3-matplotlib # miqd-run's pictures (scripts/miqd_plot.py)
   clang              # fuzz targets (libFuzzer) and the ThreadSanitizer build
