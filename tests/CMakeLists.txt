@@ -58,6 +58,31 @@ if(MIQD_SANITIZE_THREAD)
   endif()
 endif()
 
+# Every header of include/miqd compiles on its own, and twice in one translation unit
+# (its include guard works): one generated source per header, compiled by the test itself
+# so that the default build does not pay for it. The sanitizer builds skip it (same code).
+if(NOT MIQD_SANITIZE AND NOT MIQD_SANITIZE_THREAD)
+  file(GLOB_RECURSE miqd_headers RELATIVE ${PROJECT_SOURCE_DIR}/include CONFIGURE_DEPENDS
+       ${PROJECT_SOURCE_DIR}/include/miqd/*.hpp)
+  set(miqd_header_sources)
+  foreach(header IN LISTS miqd_headers)
+    if(NOT MIQD_WITH_MUJOCO AND header MATCHES "^miqd/(env/mujoco/|mujoco[.]hpp)")
+      continue()
+    endif()
+    string(MAKE_C_IDENTIFIER ${header} id)
+    set(source ${CMAKE_CURRENT_BINARY_DIR}/headers_alone/${id}.cpp)
+    file(CONFIGURE OUTPUT ${source} CONTENT "#include <${header}>\n#include <${header}>\n")
+    list(APPEND miqd_header_sources ${source})
+  endforeach()
+  add_library(miqd_headers_alone OBJECT EXCLUDE_FROM_ALL ${miqd_header_sources})
+  target_link_libraries(miqd_headers_alone PRIVATE miqd::miqd miqd_dev_flags)
+  if(MIQD_WITH_MUJOCO)
+    target_link_libraries(miqd_headers_alone PRIVATE miqd::mujoco)
+  endif()
+  add_test(NAME headers_alone
+    COMMAND ${CMAKE_COMMAND} --build ${PROJECT_BINARY_DIR} --target miqd_headers_alone)
+endif()
+
 # A downstream project builds against an installed miqd via find_package.
 add_test(NAME consumer_install
   COMMAND ${CMAKE_COMMAND}
