@@ -40,6 +40,10 @@ foreach(family IN LISTS miqd_test_families)
       target_link_libraries(test_${family} PRIVATE miqd::mujoco)
     endif()
   endif()
+  # The algorithm family checks docs/pages/algorithms.md against the code.
+  if(family STREQUAL "algorithm")
+    target_compile_definitions(test_${family} PRIVATE MIQD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  endif()
   add_test(NAME ${family} COMMAND test_${family} ${miqd_test_args})
 endforeach()
 

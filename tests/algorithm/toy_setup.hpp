@@ -68,6 +68,9 @@ inline algorithm::MiqdEmitterParams toy_miqd() {
   mi.critic.learning_rate = 1e-3;
   mi.mine.hidden = {32, 32};
   mi.mine.lr = 1e-3;
+  // CoopPoint's reward is at most 0.12 in magnitude per step, an MI of ~0.5 nats would
+  // swamp it at the paper's lambda = 1 (MaMuJoCo's rewards are of order 1 to 10 per step).
+  mi.mi_weight = 0.1;
   mi.policy_gradient.steps = 20;
   mi.policy_gradient.batch_size = 64;
   mi.policy_gradient.learning_rate = 3e-3;

@@ -19,6 +19,18 @@
 namespace miqd::algorithm {
 
 /**
+ * @brief DCG-ME's emitters with QDax's DCRL-ME shares: genetic 1/2, descriptor-conditioned
+ * PG 1/4 and injected conditioned actors 1/4 (for B = 8: 4, 2 and 2 teams).
+ * @param dcg the gradient emitter's parameters (its share is kept).
+ * @param ga the genetic emitter's parameters (its share becomes the remainder).
+ */
+inline std::tuple<GaEmitter, DcgEmitter> dcg_me_emitters(DcgEmitterParams dcg = {},
+                                                         GaEmitterParams ga = {}) {
+  ga.share = 1.0 - dcg.share;
+  return {GaEmitter(ga), DcgEmitter(std::move(dcg))};
+}
+
+/**
  * @brief Parts of DCG-MAP-Elites (MA): a genetic emitter and a descriptor-conditioned
  * gradient emitter.
  *
@@ -35,19 +47,9 @@ struct DcgMapElitesParts {
   using environment_type = Env;                            ///< the task
   using archive_type = Archive;                            ///< the elites' container
   using emitters_type = std::tuple<GaEmitter, DcgEmitter>; ///< GA half, PG + injected actor half
+  /// QDax's shares (dcg_me_emitters()).
+  static emitters_type default_emitters() { return dcg_me_emitters(); }
 };
-
-/**
- * @brief DCG-ME's emitters with QDax's DCRL-ME shares: genetic 1/2, descriptor-conditioned
- * PG 1/4 and injected conditioned actors 1/4 (for B = 8: 4, 2 and 2 teams).
- * @param dcg the gradient emitter's parameters (its share is kept).
- * @param ga the genetic emitter's parameters (its share becomes the remainder).
- */
-inline std::tuple<GaEmitter, DcgEmitter> dcg_me_emitters(DcgEmitterParams dcg = {},
-                                                         GaEmitterParams ga = {}) {
-  ga.share = 1.0 - dcg.share;
-  return {GaEmitter(ga), DcgEmitter(std::move(dcg))};
-}
 
 /// @brief DCG-MAP-Elites (MA): QdLoop over DcgMapElitesParts.
 template <class Env, class Archive = archive::Grid>

@@ -22,6 +22,30 @@
 namespace miqd::algorithm {
 
 /**
+ * @brief MIQD's emitters with their shares of each batch: genetic 1/4, MI-conditioned
+ * policy gradient 1/2, team CEM 1/4 (for the paper's B = 8: 2, 4 and 2 teams). The paper
+ * does not give the split; these shares keep PGA-ME's half of gradient offspring.
+ * @tparam Gradient the gradient emitter (a MiqdEmitter over any parts).
+ * @param mi the gradient emitter (its share is kept).
+ * @param cem the CEM emitter's parameters (its share is kept).
+ * @param ga the genetic emitter's parameters (its share becomes the remainder).
+ */
+template <class Gradient>
+  requires requires(const Gradient& g) { { g.share() } -> std::convertible_to<double>; }
+std::tuple<GaEmitter, Gradient, CemEmitter> miqd_emitters(Gradient mi, CemEmitterParams cem = {},
+                                                          GaEmitterParams ga = {}) {
+  ga.share = 1.0 - mi.share() - cem.share;
+  return {GaEmitter(ga), std::move(mi), CemEmitter(cem)};
+}
+
+/// @brief As above with the paper's parts (fragments, MINE, N_K nearest) built from `mi`.
+inline std::tuple<GaEmitter, MiqdEmitter<>, CemEmitter> miqd_emitters(MiqdEmitterParams mi = {},
+                                                                       CemEmitterParams cem = {},
+                                                                       GaEmitterParams ga = {}) {
+  return miqd_emitters(MiqdEmitter<>(std::move(mi)), cem, ga);
+}
+
+/**
  * @brief Parts of MIQD: genetic offspring (team crossover + Iso+LineDD), descriptor-
  * conditioned policy-gradient offspring, and team-CEM samples.
  *
@@ -46,31 +70,9 @@ struct MiqdParts {
   using gradient_emitter_type = MiqdEmitter<Descriptor, Intrinsic, Candidates>;
   /// Genetic, MI-conditioned policy gradient, team CEM.
   using emitters_type = std::tuple<GaEmitter, gradient_emitter_type, CemEmitter>;
+  /// Shares 1/4, 1/2, 1/4 with the gradient emitter's default parts (miqd_emitters()).
+  static emitters_type default_emitters() { return miqd_emitters(gradient_emitter_type()); }
 };
-
-/**
- * @brief MIQD's emitters with their shares of each batch: genetic 1/4, MI-conditioned
- * policy gradient 1/2, team CEM 1/4 (for the paper's B = 8: 2, 4 and 2 teams). The paper
- * does not give the split; these shares keep PGA-ME's half of gradient offspring.
- * @tparam Gradient the gradient emitter (a MiqdEmitter over any parts).
- * @param mi the gradient emitter (its share is kept).
- * @param cem the CEM emitter's parameters (its share is kept).
- * @param ga the genetic emitter's parameters (its share becomes the remainder).
- */
-template <class Gradient>
-  requires requires(const Gradient& g) { { g.share() } -> std::convertible_to<double>; }
-std::tuple<GaEmitter, Gradient, CemEmitter> miqd_emitters(Gradient mi, CemEmitterParams cem = {},
-                                                          GaEmitterParams ga = {}) {
-  ga.share = 1.0 - mi.share() - cem.share;
-  return {GaEmitter(ga), std::move(mi), CemEmitter(cem)};
-}
-
-/// @brief As above with the paper's parts (fragments, MINE, N_K nearest) built from `mi`.
-inline std::tuple<GaEmitter, MiqdEmitter<>, CemEmitter> miqd_emitters(MiqdEmitterParams mi = {},
-                                                                       CemEmitterParams cem = {},
-                                                                       GaEmitterParams ga = {}) {
-  return miqd_emitters(MiqdEmitter<>(std::move(mi)), cem, ga);
-}
 
 /// @brief MIQD: QdLoop over MiqdParts with the paper's parts.
 template <class Env, class Archive = archive::Grid>

@@ -45,7 +45,7 @@ struct MiqdEmitterParams {
   std::size_t critic_steps = 300;     ///< critic (and MINE) steps per iteration, as PGA-ME's budget
   std::size_t batch_size = 256;       ///< transitions per critic / MINE step
   std::size_t buffer_capacity = rl::ReplayBuffer<>::default_capacity;  ///< replay buffer size (1e6)
-  double mi_weight = 0.1;             ///< lambda of y = r + lambda I(s,u;fd*) + ... (the intrinsic reward's weight)
+  double mi_weight = 1.0;             ///< lambda of y = r + lambda I(s,u;fd*) + ...: 1 as in the paper's eq. 8
   TargetDescriptor target = TargetDescriptor::archive_elite;  ///< how fd* of an offspring is drawn
   rl::TwinCriticParams critic{};      ///< twin conditioned critic Q(s, u, fd) (256-256, lr 3e-4, gamma 0.99, tau 0.005)
   rl::TargetSmoothingParams smoothing{};  ///< MATD3 target policy smoothing on neighbours' actions (0.2 / 0.5)

@@ -17,6 +17,13 @@
 
 namespace miqd::algorithm {
 
+/// @brief PGA-ME's emitters with the published shares: GA 0.5, PG 0.5 (greedy actor included).
+inline std::tuple<GaEmitter, PgEmitter<>> pga_me_emitters(PgEmitterParams pg = {},
+                                                        GaEmitterParams ga = {}) {
+  ga.share = 1.0 - pg.share;
+  return {GaEmitter(ga), PgEmitter<>(std::move(pg))};
+}
+
 /**
  * @brief Parts of PGA-MAP-Elites (MA): a genetic emitter and a policy-gradient emitter.
  *
@@ -35,14 +42,9 @@ struct PgaMapElitesParts {
   using environment_type = Env;                           ///< the task
   using archive_type = Archive;                           ///< the elites' container
   using emitters_type = std::tuple<GaEmitter, PgEmitter<>>; ///< GA half, PG half + greedy actor
+  /// The published shares (pga_me_emitters()).
+  static emitters_type default_emitters() { return pga_me_emitters(); }
 };
-
-/// @brief PGA-ME's emitters with the published shares: GA 0.5, PG 0.5 (greedy actor included).
-inline std::tuple<GaEmitter, PgEmitter<>> pga_me_emitters(PgEmitterParams pg = {},
-                                                        GaEmitterParams ga = {}) {
-  ga.share = 1.0 - pg.share;
-  return {GaEmitter(ga), PgEmitter<>(std::move(pg))};
-}
 
 /// @brief PGA-MAP-Elites (MA): QdLoop over PgaMapElitesParts.
 template <class Env, class Archive = archive::Grid>

@@ -73,6 +73,20 @@ struct IterationStats {
   std::vector<EmitterStats> per_emitter{};
 };
 
+/// @brief The emitters a loop over `Parts` gets when none are passed: the bundle's
+/// `default_emitters()` where it has one (e.g. the algorithm's published shares), else
+/// each emitter default-constructed.
+template <class Parts>
+typename Parts::emitters_type default_emitters() {
+  if constexpr (requires {
+                  { Parts::default_emitters() } -> std::convertible_to<typename Parts::emitters_type>;
+                }) {
+    return Parts::default_emitters();
+  } else {
+    return typename Parts::emitters_type();
+  }
+}
+
 /**
  * @brief The generic QD loop of the design: emitters propose, the evaluator rolls out, the
  * archive keeps the elites (paper eq. 4).
@@ -80,7 +94,9 @@ struct IterationStats {
  * @tparam Parts a parts bundle naming `environment_type` (an env::Environment),
  *         `archive_type` (an archive::Archive) and `emitters_type` (a std::tuple of
  *         algorithm::Emitter types). Algorithms are aliases of QdLoop over a bundle, e.g.
- *         algorithm::MapElitesMA.
+ *         algorithm::MapElitesMA. A bundle may also define `static emitters_type
+ *         default_emitters()`: the emitters, with their shares, of a loop constructed
+ *         without any (otherwise each is default-constructed).
  *
  * @code{.cpp}
  * using Algo = miqd::algorithm::MapElitesMA<miqd::env::CoopPoint>;
@@ -148,12 +164,13 @@ class QdLoop {
    * @param environment the prototype environment (copied once per worker).
    * @param archive an empty archive whose descriptor size equals the environment's
    *        feature size.
-   * @param emitters the emitters, in the order they fill each batch.
+   * @param emitters the emitters, in the order they fill each batch (by default the
+   *        bundle's, algorithm::default_emitters).
    * @throws miqd::ConfigError when the batch is empty, a share is invalid, or the archive
    *         does not fit the environment.
    */
   QdLoop(LoopParams params, environment_type environment, archive_type archive,
-         emitters_type emitters = emitters_type())
+         emitters_type emitters = algorithm::default_emitters<Parts>())
       : params_(std::move(params)),
         env_(std::move(environment)),
         layout_(make_layout(env_, params_.actor_hidden)),

@@ -19,6 +19,22 @@
 namespace miqd::algorithm {
 
 /**
+ * @brief QD-PG's emitters with QDax's shares (quality 34, diversity 33, genetic 33 of 100;
+ * for B = 8: 3, 3 and 2 teams): the quality critic on r with its greedy actor, the
+ * diversity critic on novelty without one, and team crossover + Iso+LineDD.
+ * @param quality parameters of the quality emitter (its share is kept).
+ * @param diversity parameters of the diversity emitter (its greedy actor is turned off).
+ * @param ga parameters of the genetic emitter.
+ */
+inline std::tuple<PgEmitter<>, PgEmitter<intrinsic::Novelty<float>>, GaEmitter> qd_pg_emitters(
+    PgEmitterParams quality = {.share = 0.34}, PgEmitterParams diversity = {.share = 0.33},
+    GaEmitterParams ga = {.share = 0.33}) {
+  diversity.inject_greedy_actor = false;
+  return {PgEmitter<>(std::move(quality)), PgEmitter<intrinsic::Novelty<float>>(std::move(diversity)),
+          GaEmitter(ga)};
+}
+
+/**
  * @brief Parts of QD-PG (MA), QDax's three emitters: policy-gradient offspring on the
  * environment's reward (quality), on the novelty of the visited states' fragment
  * descriptors (diversity), and genetic offspring.
@@ -38,23 +54,9 @@ struct QdPgParts {
   /// Quality PG (greedy actor included), diversity PG, genetic.
   using emitters_type =
       std::tuple<PgEmitter<>, PgEmitter<intrinsic::Novelty<float>>, GaEmitter>;
+  /// QDax's shares, the diversity emitter without greedy actor (qd_pg_emitters()).
+  static emitters_type default_emitters() { return qd_pg_emitters(); }
 };
-
-/**
- * @brief QD-PG's emitters with QDax's shares (quality 34, diversity 33, genetic 33 of 100;
- * for B = 8: 3, 3 and 2 teams): the quality critic on r with its greedy actor, the
- * diversity critic on novelty without one, and team crossover + Iso+LineDD.
- * @param quality parameters of the quality emitter (its share is kept).
- * @param diversity parameters of the diversity emitter (its greedy actor is turned off).
- * @param ga parameters of the genetic emitter.
- */
-inline std::tuple<PgEmitter<>, PgEmitter<intrinsic::Novelty<float>>, GaEmitter> qd_pg_emitters(
-    PgEmitterParams quality = {.share = 0.34}, PgEmitterParams diversity = {.share = 0.33},
-    GaEmitterParams ga = {.share = 0.33}) {
-  diversity.inject_greedy_actor = false;
-  return {PgEmitter<>(std::move(quality)), PgEmitter<intrinsic::Novelty<float>>(std::move(diversity)),
-          GaEmitter(ga)};
-}
 
 /// @brief QD-PG (MA): QdLoop over QdPgParts.
 template <class Env, class Archive = archive::Grid>

@@ -1,0 +1,180 @@
+// docs/pages/algorithms.md against the code: the table of aliases names each alias's
+// emitters in bundle order with the share of the batch each gets when the alias is built
+// without emitters, and the intrinsic reward of each gradient emitter; the table of
+// MIQD's ablations names the three parts of each ablation's gradient emitter. A change
+// to an alias that the page does not follow fails here.
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <cstddef>
+#include <fstream>
+#include <iterator>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <tuple>
+#include <type_traits>
+#include <utility>
+#include <vector>
+
+#include "algorithm/toy_algorithms.hpp"
+
+#ifndef MIQD_SOURCE_DIR
+#error "MIQD_SOURCE_DIR must name the source tree (tests/CMakeLists.txt defines it)"
+#endif
+
+namespace {
+
+using namespace miqd;
+using namespace miqd::algorithm;
+
+/// How the page names a part.
+template <class T>
+std::string doc_name() {
+  if constexpr (std::is_same_v<T, GaEmitter>) return "GaEmitter";
+  else if constexpr (std::is_same_v<T, PgEmitter<>>) return "PgEmitter<>";
+  else if constexpr (std::is_same_v<T, PgEmitter<intrinsic::Novelty<float>>>) return "PgEmitter<intrinsic::Novelty<float>>";
+  else if constexpr (std::is_same_v<T, DcgEmitter>) return "DcgEmitter";
+  else if constexpr (std::is_same_v<T, MiqdEmitter<>>) return "MiqdEmitter<>";
+  else if constexpr (std::is_same_v<T, CemEmitter>) return "CemEmitter";
+  else if constexpr (std::is_same_v<T, intrinsic::None<float>>) return "intrinsic::None<float>";
+  else if constexpr (std::is_same_v<T, intrinsic::Novelty<float>>) return "intrinsic::Novelty<float>";
+  else if constexpr (std::is_same_v<T, intrinsic::Mine<float>>) return "intrinsic::Mine<float>";
+  else if constexpr (std::is_same_v<T, descriptor::FragmentDescriptor>) return "descriptor::FragmentDescriptor";
+  else if constexpr (std::is_same_v<T, descriptor::EpisodeDescriptor>) return "descriptor::EpisodeDescriptor";
+  else if constexpr (std::is_same_v<T, NearestArchiveTeams>) return "NearestArchiveTeams";
+  else if constexpr (std::is_same_v<T, RandomArchiveTeams>) return "RandomArchiveTeams";
+  else return "(a part this test does not know: add it to doc_name and to the page)";
+}
+
+std::string page() {
+  std::ifstream in(MIQD_SOURCE_DIR "/docs/pages/algorithms.md");
+  REQUIRE(in);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+/// The cells of the row of the table whose header line starts with `header`, whose first
+/// cell starts with "`name" followed by '<' or '`' (a markdown row; "\|" inside a cell is
+/// not a separator).
+std::vector<std::string> row(const std::string& text, const std::string& header, const std::string& name) {
+  std::istringstream lines(text);
+  std::vector<std::vector<std::string>> found;
+  bool in_table = false;
+  for (std::string line; std::getline(lines, line);) {
+    if (line.rfind(header, 0) == 0) in_table = true;
+    else if (line.empty() || line[0] != '|') in_table = false;
+    if (!in_table || line.rfind("| `" + name, 0) != 0) continue;
+    const char next = line.size() > name.size() + 3 ? line[name.size() + 3] : '\0';
+    if (next != '<' && next != '`') continue;
+    std::vector<std::string> cells;
+    std::string cell;
+    for (std::size_t i = 1; i < line.size(); ++i) {
+      if (line[i] == '|' && line[i - 1] != '\\') {
+        cells.push_back(cell);
+        cell.clear();
+      } else {
+        cell += line[i];
+      }
+    }
+    found.push_back(cells);
+  }
+  INFO("rows of the table '" << header << "' for `" << name << "`");
+  REQUIRE(found.size() == 1);
+  return found.front();
+}
+
+/// Every "`Name` (share" of an emitters cell, in order; the share is "all", "p/q" or a
+/// decimal.
+std::vector<std::pair<std::string, double>> listed_emitters(const std::string& cell) {
+  static const std::regex entry(R"(`([A-Za-z_:]+(<[^`]*>)?)` \((all|[0-9]+/[0-9]+|[0-9.]+))");
+  std::vector<std::pair<std::string, double>> out;
+  for (auto it = std::sregex_iterator(cell.begin(), cell.end(), entry); it != std::sregex_iterator(); ++it) {
+    const std::string share = (*it)[3];
+    double value = 1.0;
+    if (const auto slash = share.find('/'); slash != std::string::npos) {
+      value = std::stod(share.substr(0, slash)) / std::stod(share.substr(slash + 1));
+    } else if (share != "all") {
+      value = std::stod(share);
+    }
+    out.emplace_back((*it)[1], value);
+  }
+  return out;
+}
+
+template <class E>
+void intrinsic_names(const E&, std::vector<std::string>& names) {
+  if constexpr (requires { typename E::reward_type; }) names.push_back(doc_name<typename E::reward_type>());
+  if constexpr (requires { typename E::intrinsic_type; }) names.push_back(doc_name<typename E::intrinsic_type>());
+}
+
+/// Checks the page's row of `Algo` (built with its default emitters) against the code.
+template <class Algo>
+void check_alias(const std::string& text, const std::string& name) {
+  CAPTURE(name);
+  Algo algo(test::toy_loop(1), env::CoopPoint{}, test::toy_grid());
+  std::vector<std::pair<std::string, double>> code;
+  std::vector<std::string> intrinsics;
+  double total = 0;
+  std::apply([&](const auto&... e) { ((code.emplace_back(doc_name<std::decay_t<decltype(e)>>(), e.share()),
+                                       total += e.share(), intrinsic_names(e, intrinsics)), ...); },
+             algo.emitters());
+  const auto cells = row(text, "| alias | emitters", name);
+  REQUIRE(cells.size() >= 4);
+  const auto listed = listed_emitters(cells[1]);
+  INFO("emitters cell: " << cells[1]);
+  REQUIRE(listed.size() == code.size());
+  for (std::size_t i = 0; i < code.size(); ++i) {
+    CHECK(listed[i].first == code[i].first);
+    // The page rounds to two decimals (QDax's 0.34 / 0.33 / 0.33).
+    CHECK(std::abs(listed[i].second - code[i].second / total) <= 0.005);
+  }
+  INFO("intrinsic reward cell: " << cells[3]);
+  for (const auto& n : intrinsics) CHECK(cells[3].find("`" + n + "`") != std::string::npos);
+}
+
+/// Checks the ablation table's row of `Algo`: the parts of its gradient emitter.
+template <class Algo>
+void check_ablation(const std::string& text, const std::string& name) {
+  CAPTURE(name);
+  using Gradient = std::tuple_element_t<1, typename Algo::emitters_type>;
+  const auto cells = row(text, "| alias | `Descriptor`", name);
+  REQUIRE(cells.size() >= 4);
+  auto starts_with = [](const std::string& cell, const std::string& part) {
+    return cell.find_first_not_of(' ') == cell.find("`" + part + "`");
+  };
+  CHECK(starts_with(cells[1], doc_name<typename Gradient::descriptor_type>()));
+  CHECK(starts_with(cells[2], doc_name<typename Gradient::intrinsic_type>()));
+  CHECK(starts_with(cells[3], doc_name<typename Gradient::candidates_type>()));
+}
+
+}  // namespace
+
+TEST_CASE("algorithms.md: each alias's emitters, shares and intrinsic rewards are the code's") {
+  const auto text = page();
+  check_alias<test::ToyMe>(text, "MapElitesMA");
+  check_alias<test::ToyPga>(text, "PgaMapElitesMA");
+  check_alias<test::ToyQdPg>(text, "QdPgMA");
+  check_alias<test::ToyDcg>(text, "DcgMapElitesMA");
+  check_alias<test::ToyMiqd>(text, "Miqd");
+}
+
+TEST_CASE("algorithms.md: each MIQD ablation's descriptor, intrinsic reward and candidate teams are the code's") {
+  const auto text = page();
+  check_ablation<test::ToyMiqd>(text, "Miqd");
+  check_ablation<test::ToyMiqdEpisode>(text, "MiqdEpisodeDescriptor");
+  check_ablation<test::ToyMiqdNoMi>(text, "MiqdNoMutualInformation");
+  check_ablation<test::ToyMiqdRandom>(text, "MiqdRandomPolicies");
+}
+
+TEST_CASE("An alias built without emitters gets the published shares (default_emitters)") {
+  // PGA-ME's halves: a default-constructed GaEmitter alone would claim the whole batch.
+  test::ToyPga pga(test::toy_loop(1), env::CoopPoint{}, test::toy_grid());
+  CHECK(pga.emitter_counts() == std::vector<std::size_t>{4, 4});
+  test::ToyQdPg qd_pg(test::toy_loop(1), env::CoopPoint{}, test::toy_grid());
+  CHECK(qd_pg.emitter_counts() == std::vector<std::size_t>{3, 3, 2});
+  CHECK_FALSE(std::get<1>(qd_pg.emitters()).params().inject_greedy_actor);
+  test::ToyMiqdNoMi ablation(test::toy_loop(1), env::CoopPoint{}, test::toy_grid());
+  CHECK(ablation.emitter_counts() == std::vector<std::size_t>{2, 4, 2});
+  test::ToyDcg dcg(test::toy_loop(1), env::CoopPoint{}, test::toy_grid());
+  CHECK(dcg.emitter_counts() == std::vector<std::size_t>{4, 4});
+}
