@@ -142,4 +142,10 @@ if(MIQD_BUILD_EXAMPLES)
     COMMAND ${MIQD_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python/check_plot.py $<TARGET_FILE:miqd-run>
       ${CMAKE_CURRENT_BINARY_DIR}/miqd_plot)
   set_tests_properties(miqd_plot PROPERTIES SKIP_RETURN_CODE 77)
+  # The study runner (scripts/miqd_study.py, docs/pages/study.md) on its smoke budget: every
+  # run's row and the figures, finished runs skipped, a killed run resumed, a failed run reported.
+  add_test(NAME miqd_study
+    COMMAND ${MIQD_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python/check_study.py $<TARGET_FILE:miqd-run>
+      ${CMAKE_CURRENT_BINARY_DIR}/miqd_study)
+  set_tests_properties(miqd_study PROPERTIES SKIP_RETURN_CODE 77)
 endif()
