@@ -131,8 +131,14 @@ def make_plan(args):
         raise StudyError("--algos, --tasks and --seeds must each name at least one")
     config = {"params": budget["params"]} if budget.get("params") else {}
     if args.config:
-        with open(args.config) as f:
-            config = deep_merge(config, json.load(f))
+        try:
+            with open(args.config) as f:
+                given = json.load(f)
+            if not isinstance(given, dict):
+                raise ValueError("must hold a JSON object")
+            config = deep_merge(config, given)
+        except (OSError, ValueError) as e:
+            raise StudyError(f"--config {args.config}: {e}")
     runs = []
     for task in tasks:
         flags = dict(budget["flags"], **budget.get("task_flags", {}).get(task, {}))
