@@ -71,7 +71,7 @@ SMOKE_PARAMS = {
 # (evaluations x episode-length). docs/pages/study.md gives the arithmetic of `small`.
 BUDGETS = {
     "smoke": {
-        "description": "seconds, for CI: the machinery end to end, tiny episodes and critics",
+        "description": "Seconds, for CI: the machinery end to end, tiny episodes and critics",
         "tasks": ["coop-point", "halfcheetah-2x3"],
         "seeds": [1, 2],
         "flags": {"iterations": 2, "batch": 4, "init-teams": 8, "episode-length": 20,
@@ -81,14 +81,14 @@ BUDGETS = {
         "params": SMOKE_PARAMS,
     },
     "small": {
-        "description": "about 80 minutes on 2 cores with 2 jobs (docs/pages/study.md)",
+        "description": "About 85 minutes on 2 cores with 2 jobs (docs/pages/study.md)",
         "tasks": ["halfcheetah-2x3", "walker2d-2x3"],
         "seeds": [1, 2, 3],
         "flags": {"iterations": 100, "batch": 8, "init-teams": 64, "episode-length": 250,
                   "archive": "auto", "checkpoint-every": 10, "threads": 1},
     },
     "paper": {
-        "description": "the paper's four robots, 8 teams per iteration, 1000-step episodes, 5 seeds: "
+        "description": "The paper's four robots, 8 teams per iteration, 1000-step episodes, 5 seeds: "
                        "for a machine with many cores",
         "tasks": ["halfcheetah-2x3", "ant-4x2", "walker2d-2x3", "humanoid-9x8"],
         "seeds": [1, 2, 3, 4, 5],
@@ -416,9 +416,14 @@ def run_study(args):
 
 # ---------------------------------------------------------------------------- the report
 
+def fraction_iteration(q, iterations):
+    """The iteration at fraction q of the budget, rounded half up."""
+    return math.floor(q * iterations + 0.5)
+
+
 def at_fraction(rows, iterations, q):
-    """The row at iteration round(q * iterations) (or the last before it)."""
-    target = math.floor(q * iterations + 0.5)
+    """The row at fraction q of the budget (or the last before it)."""
+    target = fraction_iteration(q, iterations)
     best = None
     for r in rows:
         if r["iteration"] <= target:
@@ -512,7 +517,8 @@ def write_summary(study, plan, results):
         lines.append("")
         for key, name in METRICS:
             lines += [f"{name} over the budget ({task}):", "",
-                      "| algorithm | " + " | ".join(f"{int(q * 100)}%" for q in FRACTIONS) + " |",
+                      "| algorithm | " + " | ".join(f"{int(q * 100)}% (iteration {fraction_iteration(q, flags['iterations'])})"
+                                                   for q in FRACTIONS) + " |",
                       "|---|" + "---|" * len(FRACTIONS)]
             for a in ordered_algos(algos):
                 cells = []
