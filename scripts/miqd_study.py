@@ -105,7 +105,11 @@ class StudyError(Exception):
 # ---------------------------------------------------------------------------- the plan
 
 def csv_list(text, cast=str):
-    return [cast(x.strip()) for x in text.split(",") if x.strip()]
+    """A comma-separated list, each item once, in order."""
+    try:
+        return list(dict.fromkeys(cast(x.strip()) for x in text.split(",") if x.strip()))
+    except ValueError:
+        raise StudyError(f"'{text}': expected comma-separated {'integers' if cast is int else 'names'}")
 
 
 def deep_merge(base, over):
