@@ -11,6 +11,7 @@ option(MIQD_SANITIZE         "Build our own targets with AddressSanitizer + UBSa
 option(MIQD_NATIVE           "Build examples and benchmarks with -march=native" ON)
 option(MIQD_FUZZ             "Build the libFuzzer targets tests/fuzz (clang only)" OFF)
 option(MIQD_SANITIZE_THREAD  "Build our own targets with ThreadSanitizer" OFF)
+option(MIQD_WITH_MPI         "Provide the miqd::mpi target (parallel::MpiEvaluator, Open MPI)" OFF)
 
 include(GNUInstallDirs)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -35,6 +36,17 @@ if(MIQD_WITH_MUJOCO)
   target_link_libraries(miqd_mujoco INTERFACE miqd mujoco::mujoco)
   target_compile_definitions(miqd_mujoco INTERFACE MIQD_HAS_MUJOCO=1)
   list(APPEND miqd_export_targets miqd_mujoco)
+endif()
+
+# MPI is only needed by include/miqd/parallel/mpi_evaluator.hpp; it lives behind its own target.
+if(MIQD_WITH_MPI)
+  find_package(MPI REQUIRED COMPONENTS CXX)
+  add_library(miqd_mpi INTERFACE)
+  add_library(miqd::mpi ALIAS miqd_mpi)
+  set_target_properties(miqd_mpi PROPERTIES EXPORT_NAME mpi)
+  target_link_libraries(miqd_mpi INTERFACE miqd MPI::MPI_CXX)
+  target_compile_definitions(miqd_mpi INTERFACE MIQD_HAS_MPI=1)
+  list(APPEND miqd_export_targets miqd_mpi)
 endif()
 
 # Flags for the project's own targets only; never propagated to consumers.
@@ -103,6 +115,7 @@ install(EXPORT miqdTargets NAMESPACE miqd::
         DESTINATION ${CMAKE_INSTALL_DATADIR}/cmake/miqd)
 include(CMakePackageConfigHelpers)
 set(MIQD_EXPORTS_MUJOCO ${MIQD_WITH_MUJOCO})
+set(MIQD_EXPORTS_MPI ${MIQD_WITH_MPI})
 configure_package_config_file(cmake/miqdConfig.cmake.in
   ${PROJECT_BINARY_DIR}/miqdConfig.cmake
   INSTALL_DESTINATION ${CMAKE_INSTALL_DATADIR}/cmake/miqd)

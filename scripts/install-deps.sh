@@ -12,6 +12,8 @@ packages=(
   doxygen            # API documentation
   nlohmann-json3-dev # examples: config files
   libcli11-dev       # examples: miqd-run's command line
+  libopenmpi-dev     # parallel::MpiEvaluator (miqd::mpi) and its tests
+  openmpi-bin        # mpirun for those tests
   python3-numpy      # tests and docs: the archive files read by numpy
   python3-matplotlib # miqd-run's pictures (scripts/miqd_plot.py)
   clang              # fuzz targets (libFuzzer) and the ThreadSanitizer build

@@ -16,7 +16,7 @@ list(SORT miqd_test_families)
 foreach(family IN LISTS miqd_test_families)
   if(NOT IS_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/${family}
      OR family STREQUAL "support" OR family STREQUAL "consumer" OR family STREQUAL "conformance"
-     OR family STREQUAL "fuzz")
+     OR family STREQUAL "fuzz" OR family STREQUAL "mpi")
     continue()
   endif()
   file(GLOB_RECURSE sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${family}/*.cpp)
@@ -73,6 +73,9 @@ if(NOT MIQD_SANITIZE AND NOT MIQD_SANITIZE_THREAD)
     if(NOT MIQD_WITH_MUJOCO AND header MATCHES "^miqd/(env/mujoco/|mujoco[.]hpp)")
       continue()
     endif()
+    if(NOT MIQD_WITH_MPI AND header MATCHES "^miqd/parallel/mpi_")
+      continue()
+    endif()
     string(MAKE_C_IDENTIFIER ${header} id)
     set(source ${CMAKE_CURRENT_BINARY_DIR}/headers_alone/${id}.cpp)
     file(CONFIGURE OUTPUT ${source} CONTENT "#include <${header}>\n#include <${header}>\n")
@@ -83,8 +86,26 @@ if(NOT MIQD_SANITIZE AND NOT MIQD_SANITIZE_THREAD)
   if(MIQD_WITH_MUJOCO)
     target_link_libraries(miqd_headers_alone PRIVATE miqd::mujoco)
   endif()
+  if(MIQD_WITH_MPI)
+    target_link_libraries(miqd_headers_alone PRIVATE miqd::mpi)
+  endif()
   add_test(NAME headers_alone
     COMMAND ${CMAKE_COMMAND} --build ${PROJECT_BINARY_DIR} --target miqd_headers_alone)
+endif()
+
+# The QD loop over MPI (parallel::MpiEvaluator): on 1, 2 and 3 processes, rank 0's run of
+# MAP-Elites (MA) and PGA-ME (MA) saves the same state as the same run in one process.
+if(MIQD_WITH_MPI)
+  add_executable(mpi_loop_check mpi/loop_check.cpp)
+  target_link_libraries(mpi_loop_check PRIVATE miqd::mpi miqd_dev_flags)
+  foreach(ranks 1 2 3)
+    add_test(NAME mpi_loop_${ranks}
+      COMMAND ${MPIEXEC_EXECUTABLE} --oversubscribe ${MPIEXEC_NUMPROC_FLAG} ${ranks}
+        $<TARGET_FILE:mpi_loop_check>)
+    # Open MPI refuses to run as root unless told (CI machines run as root).
+    set_tests_properties(mpi_loop_${ranks} PROPERTIES
+      ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
+  endforeach()
 endif()
 
 # A downstream project builds against an installed miqd via find_package.

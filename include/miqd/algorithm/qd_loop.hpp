@@ -4,6 +4,8 @@
  */
 #pragma once
 
+#include <cmath>
+#include <concepts>
 #include <cstddef>
 #include <cstdint>
 #include <istream>
@@ -73,6 +75,62 @@ struct IterationStats {
   std::vector<EmitterStats> per_emitter{};
 };
 
+/**
+ * @brief A batch the loop asks to have evaluated (QdLoop::ask): the teams, and how the
+ * loop's own evaluator would run them, so that results told back reproduce step().
+ */
+struct EvaluationRequest {
+  MatrixX<float> teams;           ///< one flat team vector per column (nn::TeamLayout order)
+  std::size_t iteration = 0;      ///< the iteration the batch belongs to (0: the initialisation)
+  Rng streams{0};                 ///< team j's episode uses streams.split(j)
+  env::RolloutOptions options{};  ///< episode length, action noise, whether transitions are needed
+};
+
+/**
+ * @brief An evaluator the loop can own: built from the prototype environment and the
+ * loop's thread pool, it runs one episode per column of a batch of flat team vectors and
+ * returns the results in column order, column j with the stream root.split(j)
+ * (parallel::Evaluator on threads; parallel::MpiEvaluator over the processes of an MPI job).
+ * @tparam V the evaluator type.
+ * @tparam Env the environment type.
+ *
+ * @code{.cpp}
+ * V v(prototype, pool);
+ * std::vector<env::EpisodeResult> r = v.evaluate_teams(layout, teams, root, options);
+ * @endcode
+ */
+template <class V, class Env>
+concept BatchEvaluator =
+    std::constructible_from<V, const Env&, parallel::ThreadPool&> &&
+    requires(V& v, const nn::TeamLayout& layout, const MatrixX<float>& teams, const Rng& root,
+             const env::RolloutOptions& options) {
+      { v.evaluate_teams(layout, teams, root, options) } -> std::same_as<std::vector<env::EpisodeResult>>;
+    };
+
+/**
+ * @brief A parts bundle with another evaluator: e.g.
+ * `QdLoop<WithEvaluator<MapElitesParts<Env>, parallel::MpiEvaluator<Env>>>`.
+ * @tparam Parts the bundle (its emitters, default emitters and archive are kept).
+ * @tparam Evaluator an algorithm::BatchEvaluator.
+ */
+template <class Parts, class Evaluator>
+struct WithEvaluator : Parts {
+  using evaluator_type = Evaluator;  ///< replaces the bundle's evaluator
+};
+
+/// @brief The evaluator of a loop over `Parts`: `Parts::evaluator_type` where the bundle
+/// names one, else parallel::Evaluator on the loop's thread pool.
+template <class Parts>
+struct evaluator_of {
+  using type = parallel::Evaluator<typename Parts::environment_type>;  ///< the default
+};
+/// @brief The bundle's own evaluator.
+template <class Parts>
+  requires requires { typename Parts::evaluator_type; }
+struct evaluator_of<Parts> {
+  using type = typename Parts::evaluator_type;  ///< as the bundle names it
+};
+
 /// @brief The emitters a loop over `Parts` gets when none are passed: the bundle's
 /// `default_emitters()` where it has one (e.g. the algorithm's published shares), else
 /// each emitter default-constructed.
@@ -96,7 +154,8 @@ typename Parts::emitters_type default_emitters() {
  *         algorithm::Emitter types). Algorithms are aliases of QdLoop over a bundle, e.g.
  *         algorithm::MapElitesMA. A bundle may also define `static emitters_type
  *         default_emitters()`: the emitters, with their shares, of a loop constructed
- *         without any (otherwise each is default-constructed).
+ *         without any (otherwise each is default-constructed), and `evaluator_type` (an
+ *         algorithm::BatchEvaluator; parallel::Evaluator by default).
  *
  * @code{.cpp}
  * using Algo = miqd::algorithm::MapElitesMA<miqd::env::CoopPoint>;
@@ -113,6 +172,16 @@ typename Parts::emitters_type default_emitters() {
  * 3. valid offspring are offered to the archive in batch order;
  * 4. every emitter observes the whole batch (e.g. fills its replay buffer, updates CEM).
  *
+ * step() is ask() (1), the evaluator (2) and tell() (3 and 4). A user who evaluates teams
+ * elsewhere (another simulator, a cluster scheduler) calls ask() and tell() directly:
+ * @code{.cpp}
+ * const auto& request = algo.ask();        // the next batch (the first: random teams)
+ * std::vector<miqd::env::EpisodeResult> results = my_evaluate(request);  // team j: results[j]
+ * algo.tell(std::move(results));           // insert, observe; returns IterationStats
+ * @endcode
+ * Results equal to those of the loop's evaluator (team j with `request.streams.split(j)`
+ * and `request.options`) give exactly the run step() gives.
+ *
  * Randomness: iteration i uses streams derived from (seed, i) only, so a run resumed from
  * a checkpoint taken after iteration i continues exactly as the uninterrupted run.
  *
@@ -128,6 +197,7 @@ class QdLoop {
   using context_type = Context<archive_type, environment_type>;  ///< what emitters see
   using batch_type = MatrixX<float>;                          ///< one team per column
   using results_type = std::vector<env::EpisodeResult>;       ///< one result per column
+  using evaluator_type = typename evaluator_of<Parts>::type;  ///< runs the episodes of a batch
 
   static_assert(env::Environment<environment_type>,
                 "QdLoop: Parts::environment_type must model miqd::env::Environment "
@@ -135,6 +205,9 @@ class QdLoop {
   static_assert(archive::Archive<archive_type>,
                 "QdLoop: Parts::archive_type must model miqd::archive::Archive "
                 "(include/miqd/archive/concepts.hpp; docs: components.md, Archive)");
+  static_assert(BatchEvaluator<evaluator_type, environment_type>,
+                "QdLoop: Parts::evaluator_type must model miqd::algorithm::BatchEvaluator "
+                "(include/miqd/algorithm/qd_loop.hpp; docs: algorithms.md, One iteration)");
 
  private:
   template <class E>
@@ -228,51 +301,97 @@ class QdLoop {
 
   /**
    * @brief Evaluates `init_teams` random teams (uniform fan-in initialisation with
-   * LoopParams::init_gain) and inserts
-   * them; emitters observe them too (so replay buffers start filled).
+   * LoopParams::init_gain) and inserts them; emitters observe them too (so replay buffers
+   * start filled). The first ask() and tell() do the same.
    * @return the statistics of iteration 0.
+   * @throws miqd::Error when the archive was already initialised.
    */
   IterationStats initialise() {
-    batch_type batch(layout_.num_parameters(), params_.init_teams);
-    Rng rng(params_.seed, 0);
-    for (std::size_t j = 0; j < params_.init_teams; ++j) {
-      Rng team_rng = rng.split(j);
-      nn::init_team_uniform_fan_in(layout_, std::span<float>(batch.col(j).data(),
-                                   static_cast<std::size_t>(batch.rows())), team_rng,
-                                   params_.init_gain);
-    }
-    iteration_ = 0;
-    return evaluate_and_insert(batch);
+    if (evaluations_ != 0) throw Error("QdLoop::initialise: the loop is already initialised");
+    return evaluate_and_tell();
   }
 
   /**
-   * @brief Runs one iteration (emit, evaluate, insert, observe).
+   * @brief Runs one iteration (emit, evaluate, insert, observe): ask(), the evaluator,
+   * tell().
    * @return its statistics.
    * @throws miqd::Error when called before initialise().
    */
   IterationStats step() {
     if (evaluations_ == 0) throw Error("QdLoop::step: call initialise() first");
-    ++iteration_;
-    batch_type batch(layout_.num_parameters(), params_.batch_size);
-    context_type ctx = context();
-    std::size_t first = 0;
-    std::size_t k = 0;
-    Rng iteration_rng(params_.seed, 2 * iteration_);
-    std::apply(
-        [&](auto&... e) {
-          (
-              [&] {
-                Rng r = iteration_rng.split(k++);
-                e.prepare(ctx, r);
-                const std::size_t n = counts_[k - 1];
-                e.emit(ctx, r, batch, first, n);
-                first += n;
-              }(),
-              ...);
-        },
-        emitters_);
-    return evaluate_and_insert(batch);
+    return evaluate_and_tell();
   }
+
+  /**
+   * @brief The next batch to evaluate: before any evaluation, the `init_teams` random
+   * teams of the initialisation; then an iteration's offspring, each emitter having
+   * prepared (e.g. trained its critic) and written its share.
+   * @return the request, valid until tell(); team j is column j.
+   * @throws miqd::Error when the previous batch was not told yet.
+   */
+  const EvaluationRequest& ask() {
+    if (pending_) throw Error("QdLoop::ask: the batch of iteration " + std::to_string(request_.iteration) +
+                              " was asked and not told; tell() its results first");
+    request_.options = params_.rollout;
+    request_.options.record_transitions = needs_transitions();
+    if (evaluations_ == 0) {
+      iteration_ = 0;
+      request_.teams.resize(static_cast<Eigen::Index>(layout_.num_parameters()),
+                            static_cast<Eigen::Index>(params_.init_teams));
+      Rng rng(params_.seed, 0);
+      for (std::size_t j = 0; j < params_.init_teams; ++j) {
+        Rng team_rng = rng.split(j);
+        nn::init_team_uniform_fan_in(layout_, std::span<float>(request_.teams.col(static_cast<Eigen::Index>(j)).data(),
+                                     layout_.num_parameters()), team_rng, params_.init_gain);
+      }
+    } else {
+      ++iteration_;
+      request_.teams.resize(static_cast<Eigen::Index>(layout_.num_parameters()),
+                            static_cast<Eigen::Index>(params_.batch_size));
+      context_type ctx = context();
+      std::size_t first = 0;
+      std::size_t k = 0;
+      Rng iteration_rng(params_.seed, 2 * iteration_);
+      std::apply(
+          [&](auto&... e) {
+            (
+                [&] {
+                  Rng r = iteration_rng.split(k++);
+                  e.prepare(ctx, r);
+                  const std::size_t n = counts_[k - 1];
+                  e.emit(ctx, r, request_.teams, first, n);
+                  first += n;
+                }(),
+                ...);
+          },
+          emitters_);
+    }
+    request_.iteration = iteration_;
+    request_.streams = Rng(params_.seed, 2 * iteration_ + 1);
+    pending_ = true;
+    return request_;
+  }
+
+  /**
+   * @brief Takes the results of the asked batch: inserts the valid ones into the archive
+   * in team order and lets every emitter observe them.
+   * @param results one per team of the request, in team order. A valid result needs a
+   *        descriptor of the environment's feature size and a finite fitness, and, when
+   *        the request's options ask for transitions, its recorded steps.
+   * @return the iteration's statistics.
+   * @throws miqd::Error when no batch is pending; miqd::DimensionError or
+   *         miqd::ConfigError naming the team when the results do not fit the request
+   *         (nothing is inserted then, and the batch stays pending: tell again).
+   */
+  IterationStats tell(results_type results) {
+    if (!pending_) throw Error("QdLoop::tell: no batch is pending; ask() for one first");
+    check_results(results);
+    pending_ = false;
+    return insert_and_observe(request_.teams, results);
+  }
+
+  /// Whether a batch was asked and not told yet (save() refuses to write then).
+  [[nodiscard]] bool pending() const noexcept { return pending_; }
 
   /// The archive of elites.
   [[nodiscard]] const archive_type& archive() const noexcept { return archive_; }
@@ -299,8 +418,13 @@ class QdLoop {
   /**
    * @brief Writes everything a resumed run needs: counters, archive and emitter state.
    * @param os a binary stream.
+   * @throws miqd::Error when a batch was asked and not told.
    */
   void save(std::ostream& os) const {
+    if (pending_) {
+      throw Error("QdLoop::save: the batch of iteration " + std::to_string(request_.iteration) +
+                  " was asked and not told; a checkpoint holds only completed iterations");
+    }
     const std::uint64_t header[3] = {kStateMagic, iteration_, evaluations_};
     os.write(reinterpret_cast<const char*>(header), sizeof header);
     archive_.write(os);
@@ -320,7 +444,8 @@ class QdLoop {
    * @brief Restores a state written by save() with the same parts and parameters.
    * @param is a binary stream.
    * @throws miqd::FormatError when the stream is truncated or not a loop state; the loop is
-   *         then restored to its state before the call.
+   *         then restored to its state before the call. miqd::Error when a batch is
+   *         pending.
    */
   void load(std::istream& is) {
     // Emitter state (critics, buffers) is not copyable, so the loop keeps a serialised
@@ -373,19 +498,45 @@ class QdLoop {
     return need;
   }
 
-  IterationStats evaluate_and_insert(const batch_type& batch) {
+  // ask(), the loop's evaluator, tell().
+  IterationStats evaluate_and_tell() {
+    const EvaluationRequest& request = ask();
+    return tell(evaluator_.evaluate_teams(layout_, request.teams, request.streams, request.options));
+  }
+
+  // What tell() needs of each result, checked before anything changes.
+  void check_results(const results_type& results) const {
+    const auto n = static_cast<std::size_t>(request_.teams.cols());
+    if (results.size() != n) {
+      throw DimensionError("QdLoop::tell: " + std::to_string(results.size()) + " results for a batch of " +
+                           std::to_string(n) + " teams (iteration " + std::to_string(request_.iteration) + ")");
+    }
+    for (std::size_t j = 0; j < n; ++j) {
+      const auto& r = results[j];
+      if (!r.valid) continue;
+      const std::string team = "QdLoop::tell: team " + std::to_string(j) + " of iteration " +
+                               std::to_string(request_.iteration) + ": ";
+      if (r.descriptor.size() != env_.feature_size()) {
+        throw DimensionError(team + "descriptor of size " + std::to_string(r.descriptor.size()) +
+                             ", the environment's feature size is " + std::to_string(env_.feature_size()));
+      }
+      if (!std::isfinite(r.fitness)) {
+        throw ConfigError(team + "a valid result needs a finite fitness (mark NaN/inf episodes valid = false)");
+      }
+      for (const float d : r.descriptor) {
+        if (!std::isfinite(d)) throw ConfigError(team + "a valid result needs a finite descriptor");
+      }
+      if (request_.options.record_transitions && r.transitions.steps != r.steps) {
+        throw DimensionError(team + "the emitters learn from transitions: the result records " +
+                             std::to_string(r.transitions.steps) + " of its " + std::to_string(r.steps) +
+                             " steps (RolloutOptions::record_transitions)");
+      }
+    }
+  }
+
+  IterationStats insert_and_observe(const batch_type& batch, const results_type& results) {
     const auto n = static_cast<std::size_t>(batch.cols());
-    env::RolloutOptions options = params_.rollout;
-    options.record_transitions = needs_transitions();
     const std::size_t solution_size = layout_.num_parameters();
-    results_type results = evaluator_.evaluate(
-        n,
-        [&](std::size_t j) {
-          return nn::TeamPolicy<float>(
-              layout_, std::span<const float>(batch.col(static_cast<Eigen::Index>(j)).data(),
-                                              solution_size));
-        },
-        Rng(params_.seed, 2 * iteration_ + 1), options);
     evaluations_ += n;
 
     IterationStats stats;
@@ -451,10 +602,12 @@ class QdLoop {
   archive_type archive_;
   emitters_type emitters_;
   parallel::ThreadPool pool_;
-  parallel::Evaluator<environment_type> evaluator_;
+  evaluator_type evaluator_;
   std::vector<std::size_t> counts_;
   std::size_t iteration_ = 0;
   std::size_t evaluations_ = 0;
+  EvaluationRequest request_;    // the batch last asked
+  bool pending_ = false;         // asked and not told
 };
 
 }  // namespace miqd::algorithm

@@ -14,10 +14,12 @@
 #include <utility>
 #include <vector>
 
+#include <miqd/core/eigen.hpp>
 #include <miqd/core/error.hpp>
 #include <miqd/core/rng.hpp>
 #include <miqd/env/concepts.hpp>
 #include <miqd/env/rollout.hpp>
+#include <miqd/nn/team.hpp>
 #include <miqd/parallel/thread_pool.hpp>
 
 namespace miqd::parallel {
@@ -138,6 +140,30 @@ class Evaluator {
       results[i] = env::evaluate(policy, envs_[worker], rng, options);
     });
     return results;
+  }
+
+  /**
+   * @brief Evaluates the columns of `teams`, column j as a nn::TeamPolicy over `layout`
+   * with the stream root.split(j) (the QD loop's batch evaluation,
+   * algorithm::BatchEvaluator).
+   * @param layout the team layout of the columns.
+   * @param teams one flat team vector per column, `layout.num_parameters()` rows.
+   * @param root the batch's stream.
+   * @param options passed to env::evaluate for every team.
+   * @return one result per column, in column order.
+   * @throws miqd::DimensionError when the rows do not match the layout.
+   */
+  std::vector<env::EpisodeResult> evaluate_teams(const nn::TeamLayout& layout, const MatrixX<float>& teams,
+                                                 const Rng& root, const env::RolloutOptions& options = {}) {
+    const auto rows = static_cast<std::size_t>(teams.rows());
+    miqd::detail::check_size("Evaluator::evaluate_teams: team vector size (rows)", rows, layout.num_parameters());
+    return evaluate(
+        static_cast<std::size_t>(teams.cols()),
+        [&](std::size_t j) {
+          return nn::TeamPolicy<float>(
+              layout, std::span<const float>(teams.col(static_cast<Eigen::Index>(j)).data(), rows));
+        },
+        root, options);
   }
 
  private:

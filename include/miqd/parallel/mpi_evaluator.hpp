@@ -1,0 +1,424 @@
+/**
+ * @file
+ * @brief parallel::MpiEvaluator: the episodes of each batch spread over the processes of
+ * an MPI job, rank 0 running the QD loop (CMake target `miqd::mpi`, option MIQD_WITH_MPI).
+ *
+ * Needs an MPI implementation (Debian: libopenmpi-dev, openmpi-bin). Only this header and
+ * the `miqd::mpi` target depend on it; the rest of miqd stays Eigen-only.
+ */
+#pragma once
+
+#include <mpi.h>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cstddef>
+#include <cstdint>
+#include <exception>
+#include <span>
+#include <string>
+#include <thread>
+#include <utility>
+#include <vector>
+
+#include <miqd/core/eigen.hpp>
+#include <miqd/core/error.hpp>
+#include <miqd/core/rng.hpp>
+#include <miqd/env/concepts.hpp>
+#include <miqd/env/rollout.hpp>
+#include <miqd/io/binary.hpp>
+#include <miqd/nn/layout.hpp>
+#include <miqd/nn/team.hpp>
+#include <miqd/parallel/evaluator.hpp>
+#include <miqd/parallel/thread_pool.hpp>
+
+namespace miqd::parallel {
+
+/**
+ * @brief MPI_Init / MPI_Finalize for the life of a program's main(): construct one at the
+ * top of main(), before any MpiEvaluator. Asks for MPI_THREAD_FUNNELED: worker threads
+ * run episodes, only the main thread calls MPI.
+ */
+class MpiSession {
+ public:
+  /// @param argc, argv main()'s arguments, as MPI_Init_thread takes them.
+  MpiSession(int& argc, char**& argv) {
+    int provided = 0;
+    if (MPI_Init_thread(&argc, &argv, MPI_THREAD_FUNNELED, &provided) != MPI_SUCCESS) {
+      throw Error("MpiSession: MPI_Init_thread failed");
+    }
+    MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
+    MPI_Comm_size(MPI_COMM_WORLD, &size_);
+  }
+  MpiSession(const MpiSession&) = delete;
+  MpiSession& operator=(const MpiSession&) = delete;
+  ~MpiSession() { MPI_Finalize(); }
+
+  /// This process's rank in MPI_COMM_WORLD (0 runs the loop).
+  [[nodiscard]] int rank() const noexcept { return rank_; }
+  /// Number of processes in MPI_COMM_WORLD.
+  [[nodiscard]] int size() const noexcept { return size_; }
+
+ private:
+  int rank_ = 0;
+  int size_ = 1;
+};
+
+/// @brief The contiguous columns [first, end) of a batch of `n` teams that rank `rank` of
+/// `ranks` evaluates: n * rank / ranks to n * (rank + 1) / ranks.
+inline std::pair<std::size_t, std::size_t> mpi_share(std::size_t n, int rank, int ranks) noexcept {
+  const auto r = static_cast<std::size_t>(rank), R = static_cast<std::size_t>(ranks);
+  return {n * r / R, n * (r + 1) / R};
+}
+
+/// @brief Settings of parallel::MpiEvaluator.
+struct MpiParams {
+  /// How long rank 0 waits for a rank's results before it stops the run with an error
+  /// naming that rank (a rank that died or hangs). Larger than one share's episodes.
+  double timeout_seconds = 600.0;
+};
+
+namespace detail {
+
+inline constexpr int kMpiTagCommand = 7101;  // rank 0 -> worker: stop or evaluate
+inline constexpr int kMpiTagTeams = 7102;    // rank 0 -> worker: the share's team vectors
+inline constexpr int kMpiTagResults = 7103;  // worker -> rank 0: the share's results
+
+inline constexpr std::uint8_t kMpiStop = 0;
+inline constexpr std::uint8_t kMpiEvaluate = 1;
+inline constexpr std::uint8_t kMpiOk = 0;
+inline constexpr std::uint8_t kMpiFailed = 1;
+
+inline void mpi_check(int rc, const char* what) {
+  if (rc == MPI_SUCCESS) return;
+  char text[MPI_MAX_ERROR_STRING];
+  int length = 0;
+  MPI_Error_string(rc, text, &length);
+  throw Error(std::string("MpiEvaluator: ") + what + " failed: " + std::string(text, static_cast<std::size_t>(length)));
+}
+
+inline void mpi_send_bytes(const std::vector<std::uint8_t>& bytes, int dest, int tag, MPI_Comm comm) {
+  mpi_check(MPI_Send(bytes.data(), static_cast<int>(bytes.size()), MPI_BYTE, dest, tag, comm), "MPI_Send");
+}
+
+// Receives one message of bytes. With a timeout (seconds > 0), polls until it arrives and
+// returns false when it does not in time.
+inline bool mpi_receive_bytes(std::vector<std::uint8_t>& out, int source, int tag, MPI_Comm comm,
+                              double seconds = 0.0) {
+  MPI_Status status;
+  if (seconds > 0.0) {
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+    int arrived = 0;
+    while (true) {
+      mpi_check(MPI_Iprobe(source, tag, comm, &arrived, &status), "MPI_Iprobe");
+      if (arrived) break;
+      if (std::chrono::steady_clock::now() > deadline) return false;
+      std::this_thread::sleep_for(std::chrono::microseconds(200));
+    }
+  } else {
+    mpi_check(MPI_Probe(source, tag, comm, &status), "MPI_Probe");
+  }
+  int count = 0;
+  mpi_check(MPI_Get_count(&status, MPI_BYTE, &count), "MPI_Get_count");
+  out.resize(static_cast<std::size_t>(count));
+  mpi_check(MPI_Recv(out.data(), count, MPI_BYTE, source, tag, comm, MPI_STATUS_IGNORE), "MPI_Recv");
+  return true;
+}
+
+inline void put_sizes(io::BinaryWriter& w, const std::vector<std::size_t>& v) {
+  w.put<std::uint64_t>(v.size());
+  for (const auto x : v) w.put<std::uint64_t>(x);
+}
+
+inline std::vector<std::size_t> get_sizes(io::BinaryReader& r) {
+  const auto n = r.get<std::uint64_t>();
+  if (n > r.remaining() / sizeof(std::uint64_t)) throw FormatError("MpiEvaluator: corrupt size list");
+  std::vector<std::size_t> v(static_cast<std::size_t>(n));
+  for (auto& x : v) x = static_cast<std::size_t>(r.get<std::uint64_t>());
+  return v;
+}
+
+inline void put_layout(io::BinaryWriter& w, const nn::TeamLayout& layout) {
+  w.put<std::uint64_t>(layout.agents().size());
+  for (const auto& agent : layout.agents()) {
+    put_sizes(w, agent.sizes());
+    for (const auto a : agent.activations()) w.put(a);
+  }
+}
+
+inline nn::TeamLayout get_layout(io::BinaryReader& r) {
+  const auto agents = r.get<std::uint64_t>();
+  std::vector<nn::MlpLayout> layouts;
+  for (std::uint64_t a = 0; a < agents; ++a) {
+    auto sizes = get_sizes(r);
+    std::vector<nn::Activation> activations(sizes.empty() ? 0 : sizes.size() - 1);
+    for (auto& act : activations) act = r.get<nn::Activation>();
+    layouts.emplace_back(std::move(sizes), std::move(activations));
+  }
+  return nn::TeamLayout(std::move(layouts));
+}
+
+inline void put_floats(io::BinaryWriter& w, const std::vector<float>& v) { w.put_vector(v); }
+
+inline void put_result(io::BinaryWriter& w, const env::EpisodeResult& e) {
+  w.put(e.fitness);
+  w.put_vector(e.descriptor);
+  w.put(e.valid);
+  w.put_string(e.problem);
+  w.put<std::uint64_t>(e.steps);
+  w.put(e.terminated);
+  const auto& t = e.transitions;
+  for (const auto x : {t.steps, t.state_size, t.observation_size, t.action_size, t.feature_size}) {
+    w.put<std::uint64_t>(x);
+  }
+  put_sizes(w, t.observation_sizes);
+  put_sizes(w, t.action_sizes);
+  for (const auto* v : {&t.states, &t.observations, &t.actions, &t.rewards, &t.next_states,
+                        &t.next_observations, &t.dones, &t.features}) {
+    put_floats(w, *v);
+  }
+}
+
+inline env::EpisodeResult get_result(io::BinaryReader& r) {
+  env::EpisodeResult e;
+  e.fitness = r.get<double>();
+  e.descriptor = r.get_vector<float>();
+  e.valid = r.get<bool>();
+  e.problem = r.get_string();
+  e.steps = static_cast<std::size_t>(r.get<std::uint64_t>());
+  e.terminated = r.get<bool>();
+  auto& t = e.transitions;
+  for (auto* x : {&t.steps, &t.state_size, &t.observation_size, &t.action_size, &t.feature_size}) {
+    *x = static_cast<std::size_t>(r.get<std::uint64_t>());
+  }
+  t.observation_sizes = get_sizes(r);
+  t.action_sizes = get_sizes(r);
+  for (auto* v : {&t.states, &t.observations, &t.actions, &t.rewards, &t.next_states, &t.next_observations,
+                  &t.dones, &t.features}) {
+    *v = r.get_vector<float>();
+  }
+  return e;
+}
+
+inline void put_options(io::BinaryWriter& w, const env::RolloutOptions& o) {
+  w.put<std::uint64_t>(o.episode_length);
+  w.put(o.action_noise);
+  w.put(o.record_transitions);
+}
+
+inline env::RolloutOptions get_options(io::BinaryReader& r) {
+  env::RolloutOptions o;
+  o.episode_length = static_cast<std::size_t>(r.get<std::uint64_t>());
+  o.action_noise = r.get<double>();
+  o.record_transitions = r.get<bool>();
+  return o;
+}
+
+// Evaluates columns [0, count) of `teams` (global indices first + j) on `local`, team j
+// with root.split(first + j), as rank 0's loop would have.
+template <class E>
+std::vector<env::EpisodeResult> evaluate_share(Evaluator<E>& local, const nn::TeamLayout& layout,
+                                               const float* teams, std::size_t rows, std::size_t first,
+                                               std::size_t count, const Rng& root,
+                                               const env::RolloutOptions& options) {
+  std::vector<Rng> streams;
+  streams.reserve(count);
+  for (std::size_t j = 0; j < count; ++j) streams.push_back(root.split(first + j));
+  return local.evaluate(
+      count,
+      [&](std::size_t j) { return nn::TeamPolicy<float>(layout, std::span<const float>(teams + j * rows, rows)); },
+      std::span<const Rng>(streams), options);
+}
+
+}  // namespace detail
+
+/**
+ * @brief Evaluates each batch over the processes of an MPI job: a slot of the QD loop's
+ * parts bundle (`evaluator_type`, e.g. `algorithm::WithEvaluator<MapElitesParts<Env>,
+ * MpiEvaluator<Env>>`) on rank 0, MpiEvaluator::serve on every other rank.
+ *
+ * @tparam E an env::Environment; every rank builds the same one.
+ *
+ * Rank r of R evaluates the contiguous columns mpi_share(n, r, R) of a batch of n teams,
+ * team j with the stream root.split(j) and the same options, on its own thread pool; the
+ * results come back to rank 0 in team order. The episodes are the ones parallel::Evaluator
+ * runs in one process, and their results cross the wire bit for bit (little-endian
+ * records), so the archive, metrics and checkpoints are identical for any number of ranks
+ * and threads.
+ *
+ * A rank's failure (an exception while evaluating) reaches rank 0 as miqd::Error naming
+ * the rank and the cause; a rank that sends nothing within MpiParams::timeout_seconds
+ * (dead or hung) stops the batch with miqd::Error naming it. The loop's last checkpoint is
+ * then intact, and the run resumes with `--resume` on any number of ranks.
+ *
+ * @code{.cpp}
+ * int main(int argc, char** argv) {
+ *   miqd::parallel::MpiSession mpi(argc, argv);
+ *   if (mpi.rank() != 0) {
+ *     miqd::parallel::MpiEvaluator<Env>::serve(Env{}, threads);
+ *     return 0;
+ *   }
+ *   using Parts = miqd::algorithm::WithEvaluator<miqd::algorithm::MapElitesParts<Env>,
+ *                                                miqd::parallel::MpiEvaluator<Env>>;
+ *   miqd::algorithm::QdLoop<Parts> algo(params, Env{}, archive);
+ *   algo.initialise();  // ... the workers stop when algo is destroyed
+ * }
+ * @endcode
+ */
+template <env::Environment E>
+class MpiEvaluator {
+ public:
+  /// @brief The environment type.
+  using environment_type = E;
+
+  /**
+   * @brief Rank 0's side, on MPI_COMM_WORLD.
+   * @param prototype the environment of rank 0's share.
+   * @param pool the loop's thread pool, for rank 0's share.
+   * @param params the timeout.
+   * @throws miqd::ConfigError when MPI is not initialised or this is not rank 0.
+   */
+  MpiEvaluator(const E& prototype, ThreadPool& pool, MpiParams params = {})
+      : local_(prototype, pool), params_(params) {
+    int initialised = 0;
+    MPI_Initialized(&initialised);
+    if (!initialised) {
+      throw ConfigError("MpiEvaluator: MPI is not initialised (construct a miqd::parallel::MpiSession in main first)");
+    }
+    MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
+    MPI_Comm_size(MPI_COMM_WORLD, &ranks_);
+    if (rank_ != 0) {
+      throw ConfigError("MpiEvaluator: the loop runs on rank 0; rank " + std::to_string(rank_) +
+                        " must call MpiEvaluator::serve instead");
+    }
+  }
+
+  MpiEvaluator(const MpiEvaluator&) = delete;
+  MpiEvaluator& operator=(const MpiEvaluator&) = delete;
+
+  /// Tells every other rank to return from serve().
+  ~MpiEvaluator() {
+    io::BinaryWriter stop;
+    stop.put(detail::kMpiStop);
+    const auto bytes = stop.take();
+    for (int r = 1; r < ranks_; ++r) {
+      MPI_Send(bytes.data(), static_cast<int>(bytes.size()), MPI_BYTE, r, detail::kMpiTagCommand, MPI_COMM_WORLD);
+    }
+  }
+
+  /// @brief Number of processes the batches are spread over.
+  [[nodiscard]] int ranks() const noexcept { return ranks_; }
+
+  /**
+   * @brief Evaluates the columns of `teams` over all ranks (algorithm::BatchEvaluator).
+   * @param layout the team layout of the columns.
+   * @param teams one flat team vector per column.
+   * @param root team j uses root.split(j).
+   * @param options passed to env::evaluate for every team.
+   * @return one result per column, in column order.
+   * @throws miqd::Error naming the rank when a rank fails or sends nothing in time.
+   */
+  std::vector<env::EpisodeResult> evaluate_teams(const nn::TeamLayout& layout, const MatrixX<float>& teams,
+                                                 const Rng& root, const env::RolloutOptions& options = {}) {
+    const auto n = static_cast<std::size_t>(teams.cols());
+    const auto rows = static_cast<std::size_t>(teams.rows());
+    miqd::detail::check_size("MpiEvaluator::evaluate_teams: team vector size (rows)", rows,
+                             layout.num_parameters());
+    // The workers' shares first, so that they run while rank 0 runs its own.
+    for (int r = 1; r < ranks_; ++r) {
+      const auto [first, end] = mpi_share(n, r, ranks_);
+      if (first == end) continue;
+      io::BinaryWriter command;
+      command.put(detail::kMpiEvaluate);
+      command.put<std::uint64_t>(first);
+      command.put<std::uint64_t>(end - first);
+      command.put<std::uint64_t>(rows);
+      detail::put_layout(command, layout);
+      detail::put_options(command, options);
+      for (const auto word : root.state()) command.put(word);
+      detail::mpi_send_bytes(command.take(), r, detail::kMpiTagCommand, MPI_COMM_WORLD);
+      detail::mpi_check(MPI_Send(teams.col(static_cast<Eigen::Index>(first)).data(),
+                                 static_cast<int>((end - first) * rows), MPI_FLOAT, r, detail::kMpiTagTeams,
+                                 MPI_COMM_WORLD),
+                        "MPI_Send (teams)");
+    }
+    std::vector<env::EpisodeResult> results(n);
+    const auto [first0, end0] = mpi_share(n, 0, ranks_);
+    auto own = detail::evaluate_share(local_, layout, teams.data(), rows, first0, end0 - first0, root, options);
+    std::move(own.begin(), own.end(), results.begin() + static_cast<std::ptrdiff_t>(first0));
+
+    std::vector<std::uint8_t> bytes;
+    for (int r = 1; r < ranks_; ++r) {
+      const auto [first, end] = mpi_share(n, r, ranks_);
+      if (first == end) continue;
+      if (!detail::mpi_receive_bytes(bytes, r, detail::kMpiTagResults, MPI_COMM_WORLD, params_.timeout_seconds)) {
+        throw Error("MpiEvaluator: rank " + std::to_string(r) + " sent no results within " +
+                    std::to_string(params_.timeout_seconds) + " s (dead or hung); the run stops here");
+      }
+      io::BinaryReader reader(bytes, "MpiEvaluator: results of rank " + std::to_string(r));
+      if (reader.get<std::uint8_t>() == detail::kMpiFailed) {
+        throw Error("MpiEvaluator: rank " + std::to_string(r) + " failed: " + reader.get_string());
+      }
+      for (std::size_t j = first; j < end; ++j) results[j] = detail::get_result(reader);
+      reader.expect_end();
+    }
+    return results;
+  }
+
+  /**
+   * @brief The loop of every rank but 0: evaluates the shares rank 0 sends until rank 0's
+   * MpiEvaluator is destroyed.
+   * @param prototype the environment (the same as rank 0's).
+   * @param threads worker threads of this rank.
+   * @param comm the communicator (rank 0 of it runs the loop).
+   * @return the number of teams this rank evaluated.
+   */
+  static std::size_t serve(const E& prototype, std::size_t threads = 1, MPI_Comm comm = MPI_COMM_WORLD) {
+    ThreadPool pool(threads);
+    Evaluator<E> local(prototype, pool);
+    std::vector<std::uint8_t> bytes;
+    std::vector<float> teams;
+    std::size_t evaluated = 0;
+    while (true) {
+      detail::mpi_receive_bytes(bytes, 0, detail::kMpiTagCommand, comm);
+      io::BinaryReader command(bytes, "MpiEvaluator: command from rank 0");
+      if (command.get<std::uint8_t>() == detail::kMpiStop) return evaluated;
+      const auto first = static_cast<std::size_t>(command.get<std::uint64_t>());
+      const auto count = static_cast<std::size_t>(command.get<std::uint64_t>());
+      const auto rows = static_cast<std::size_t>(command.get<std::uint64_t>());
+      teams.resize(count * rows);
+      detail::mpi_check(MPI_Recv(teams.data(), static_cast<int>(teams.size()), MPI_FLOAT, 0, detail::kMpiTagTeams,
+                                 comm, MPI_STATUS_IGNORE),
+                        "MPI_Recv (teams)");
+      io::BinaryWriter reply;
+      try {
+        const nn::TeamLayout layout = detail::get_layout(command);
+        const env::RolloutOptions options = detail::get_options(command);
+        std::array<std::uint64_t, 4> state{};
+        for (auto& word : state) word = command.get<std::uint64_t>();
+        command.expect_end();
+        miqd::detail::check_size("MpiEvaluator::serve: team vector size (rows)", rows, layout.num_parameters());
+        Rng root;
+        root.set_state(state);
+        const auto results = detail::evaluate_share(local, layout, teams.data(), rows, first, count, root, options);
+        reply.put(detail::kMpiOk);
+        for (const auto& r : results) detail::put_result(reply, r);
+        evaluated += count;
+      } catch (const std::exception& e) {
+        reply = io::BinaryWriter();
+        reply.put(detail::kMpiFailed);
+        reply.put_string(e.what());
+      }
+      detail::mpi_send_bytes(reply.take(), 0, detail::kMpiTagResults, comm);
+    }
+  }
+
+ private:
+  Evaluator<E> local_;
+  MpiParams params_;
+  int rank_ = 0;
+  int ranks_ = 1;
+};
+
+}  // namespace miqd::parallel
