@@ -149,12 +149,15 @@ class FragmentDescriptor {
    * MIQD's gradient emitter).
    * @param phi the per-step features, F x T, step-major.
    * @param feature_size F.
-   * @param episode the episode descriptor (unused: fragments come from phi alone).
+   * @param episode the episode descriptor (unused: fragments come from phi alone; its size
+   *        must still be F).
    * @param out receives F x T values.
+   * @throws miqd::DimensionError on a size mismatch.
    */
   void per_step(std::span<const float> phi, std::size_t feature_size,
                 std::span<const float> episode, std::span<float> out) {
-    (void)episode;
+    // Not read, but held to the concept's sizes like every other StepDescriptor.
+    miqd::detail::check_size("FragmentDescriptor::per_step: episode", episode.size(), feature_size);
     compute(phi, feature_size, out);
   }
 
