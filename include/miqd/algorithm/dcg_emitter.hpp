@@ -67,7 +67,9 @@ struct DcgEmitterParams {
  * y = r' + gamma (1 - done) min_j Q'_j(s', pi'(o' | d'), d') at the smoothed actions of the
  * conditioned target actor; every `policy_delay` steps the conditioned actor
  * pi_a(o_a | d') of each agent climbs Q_1(s, pi(o | d'), d'), and the targets follow by
- * Polyak averaging.
+ * Polyak averaging. The critic's two heads are two tasks on the loop's thread pool
+ * (rl::Matd3::critic_step on a pool; relabelling, sampling and the actor step stay on the
+ * caller, in the same order), so the networks do not depend on the thread count.
  *
  * **Offspring (emit).** Parents drawn uniformly from the archive climb
  * dQ_1(s, u | d_parent)/du (variation::PolicyGradient with d* = the parent's own
@@ -140,11 +142,11 @@ class DcgEmitter {
   /**
    * @brief `critic_steps` steps of the conditioned critic, the conditioned actor every
    * `policy_delay` steps (see the class).
-   * @param ctx the loop context (unused). @param rng batches and smoothing noise.
+   * @param ctx the loop context (its thread pool runs the critic's heads).
+   * @param rng batches and smoothing noise.
    */
   template <class Ctx>
   void prepare(Ctx& ctx, Rng& rng) {
-    (void)ctx;
     require_setup();
     targets_->rebind(learner_->actor().target_parameters());
     if (!trainable()) return;
@@ -164,11 +166,14 @@ class DcgEmitter {
                                     conditioned_batch_.observations);
       rl::conditioned_inputs<float>(*plain_, batch_.next_observations, batch_.fragment_descriptors,
                                     conditioned_batch_.next_observations);
+      const bool actor_turn = ((steps_ + 1) % mp.policy_delay) == 0;
+      const rl::AfterUpdate after = mp.critic_target_every_step || actor_turn
+                                        ? rl::AfterUpdate::soft_update_targets
+                                        : rl::AfterUpdate::nothing;
       stats_.critic_loss += learner_->critic_step(conditioned_batch_, batch_.fragment_descriptors,
-                                                  rewards_, *targets_, rng);
+                                                  rewards_, *targets_, rng, ctx.pool, after);
       ++stats_.critic_steps;
-      const bool actor_turn = (++steps_ % mp.policy_delay) == 0;
-      if (mp.critic_target_every_step || actor_turn) learner_->critic().soft_update_targets();
+      ++steps_;
       if (actor_turn) {
         stats_.actor_q +=
             learner_->actor().update(learner_->critic(), conditioned_batch_, batch_.fragment_descriptors);

@@ -5,6 +5,7 @@
  */
 #pragma once
 
+#include <array>
 #include <cmath>
 #include <cstddef>
 #include <istream>
@@ -25,12 +26,25 @@
 #include <miqd/intrinsic/concepts.hpp>
 #include <miqd/intrinsic/mine.hpp>
 #include <miqd/intrinsic/none.hpp>
+#include <miqd/parallel/thread_pool.hpp>
 #include <miqd/rl/replay_buffer.hpp>
 #include <miqd/rl/target_values.hpp>
 #include <miqd/rl/twin_critic.hpp>
 #include <miqd/variation/policy_gradient.hpp>
 
 namespace miqd::algorithm {
+
+namespace detail {
+// An intrinsic reward whose training step splits into its random draws and the rest
+// (intrinsic::Mine::draw_marginals and train(batch, perm)).
+template <class I>
+concept SplitTrainableReward =
+    requires(I& r, const I& cr, const rl::Batch<float>& b, std::vector<std::size_t>& perm,
+             Rng& rng) {
+      cr.draw_marginals(std::size_t{}, rng, perm);
+      r.train(b, std::span<const std::size_t>(perm));
+    };
+}  // namespace detail
 
 /// @brief How the PG offspring's target descriptor fd* is drawn (the paper: "randomly").
 enum class TargetDescriptor {
@@ -88,6 +102,22 @@ struct MiqdEmitterParams {
  *    the actions get MATD3 smoothing;
  * 3. both critic heads take one Adam step on (Q_j(s, u, fd*) - y)^2; targets are Polyak
  *    averaged.
+ *
+ * **What runs in parallel (prepare).** The steps form one chain, and everything drawn
+ * from the stream (batches, shuffles, fd*, random candidates, smoothing noise) is drawn
+ * on the caller in the order above. On the loop's thread pool:
+ * - the two target heads score the candidates' actions as two tasks (rl::TeamSetMaxValues
+ *   on a pool), and the two online heads take their Adam and Polyak steps as two tasks
+ *   (rl::TwinCritic);
+ * - when the intrinsic reward's step splits into its draws and its computation (MINE:
+ *   draw_marginals() and train(batch, perm)), MINE's step k + 1 is a third task beside
+ *   the critic's step k. It reads only batch k + 1 and writes only MINE, while critic step
+ *   k reads batch k and targets y_k computed before (with MINE after its step k), so the
+ *   overlap changes no value: batch k + 1 and its shuffle are drawn right after y_k, which
+ *   is where the serial order draws them.
+ * Each task is one network's own computation, and results are combined on the caller in
+ * a fixed order (loss of head 1, then head 2; MINE estimates step by step), so the critic,
+ * MINE and the statistics are bit for bit the same for any thread count.
  *
  * **Offspring (emit).** Each parent drawn uniformly from the archive gets its own fd*
  * (`target`), and every agent's actor climbs dQ_1(s, u, fd*)/du_a (eq. 9) on buffer
@@ -169,22 +199,51 @@ class MiqdEmitter {
   void prepare(Ctx& ctx, Rng& rng) {
     require_setup();
     if (!trainable() || ctx.archive.empty()) return;
+    parallel::ThreadPool* pool = &ctx.pool;
     double critic_loss = 0, mi = 0;
-    for (std::size_t k = 0; k < p_.critic_steps; ++k) {
-      buffer_->sample(batch_, p_.batch_size, rng);
-      if constexpr (intrinsic::TrainableIntrinsicReward<Intrinsic>) {
-        mi += intrinsic_->train(batch_, rng);
+    const std::size_t steps = p_.critic_steps;
+    if constexpr (detail::SplitTrainableReward<Intrinsic>) {
+      // MINE's step k + 1 beside the critic's step k (see the class).
+      std::size_t cur = 0;
+      if (steps > 0) {
+        buffer_->sample(batches_[cur], p_.batch_size, rng);
+        intrinsic_->draw_marginals(batches_[cur].size(), rng, perm_);
+        mi += intrinsic_->train(batches_[cur], std::span<const std::size_t>(perm_));
       }
-      // One target descriptor for the step, drawn from the fragments that occurred.
-      const auto pick = static_cast<Eigen::Index>(
-          rng.uniform_int(static_cast<std::uint64_t>(batch_.size())));
-      fd_pick_ = batch_.fragment_descriptors.col(pick);
-      td_targets(ctx.archive, batch_, fd_pick_, rng, y_);
-      critic_loss += critic_->update(batch_.states, batch_.actions, fd_star_, y_);
-      critic_->soft_update_targets();
+      for (std::size_t k = 0; k < steps; ++k) {
+        const rl::Batch<float>& batch = batches_[cur];
+        pick_target(batch, rng);
+        td_targets_impl(ctx.archive, batch, fd_pick_, rng, y_, pool);
+        const bool more = k + 1 < steps;
+        rl::Batch<float>& next = batches_[1 - cur];
+        if (more) {
+          buffer_->sample(next, p_.batch_size, rng);
+          intrinsic_->draw_marginals(next.size(), rng, perm_);
+        }
+        double next_mi = 0;
+        critic_loss += critic_->update(
+            batch.states, batch.actions, fd_star_, y_, pool, rl::AfterUpdate::soft_update_targets,
+            [&] {
+              if (more) next_mi = intrinsic_->train(next, std::span<const std::size_t>(perm_));
+            });
+        if (more) mi += next_mi;
+        cur = 1 - cur;
+      }
+    } else {
+      rl::Batch<float>& batch = batches_[0];
+      for (std::size_t k = 0; k < steps; ++k) {
+        buffer_->sample(batch, p_.batch_size, rng);
+        if constexpr (intrinsic::TrainableIntrinsicReward<Intrinsic>) {
+          mi += intrinsic_->train(batch, rng);
+        }
+        pick_target(batch, rng);
+        td_targets_impl(ctx.archive, batch, fd_pick_, rng, y_, pool);
+        critic_loss += critic_->update(batch.states, batch.actions, fd_star_, y_, *pool,
+                                       rl::AfterUpdate::soft_update_targets);
+      }
     }
-    last_critic_loss_ = critic_loss / static_cast<double>(p_.critic_steps);
-    last_mi_ = mi / static_cast<double>(p_.critic_steps);
+    last_critic_loss_ = critic_loss / static_cast<double>(steps);
+    last_mi_ = mi / static_cast<double>(steps);
   }
 
   /**
@@ -204,6 +263,35 @@ class MiqdEmitter {
   template <class Archive>
   void td_targets(const Archive& archive, const rl::Batch<float>& batch,
                   const Eigen::Ref<const VectorX<float>>& fd_star, Rng& rng, MatrixX<float>& y) {
+    td_targets_impl(archive, batch, fd_star, rng, y, nullptr);
+  }
+
+  /**
+   * @brief As td_targets(archive, batch, fd_star, rng, y), the target heads as two tasks
+   * on `pool` (the same targets for any pool size).
+   * @param archive the elites. @param batch transitions sampled from buffer().
+   * @param fd_star the target descriptor. @param rng smoothing noise.
+   * @param y output, 1 x batch.size(). @param pool runs the target heads.
+   */
+  template <class Archive>
+  void td_targets(const Archive& archive, const rl::Batch<float>& batch,
+                  const Eigen::Ref<const VectorX<float>>& fd_star, Rng& rng, MatrixX<float>& y,
+                  parallel::ThreadPool& pool) {
+    td_targets_impl(archive, batch, fd_star, rng, y, &pool);
+  }
+
+ private:
+  // One target descriptor for a step, drawn from the fragments that occurred.
+  void pick_target(const rl::Batch<float>& batch, Rng& rng) {
+    const auto pick = static_cast<Eigen::Index>(
+        rng.uniform_int(static_cast<std::uint64_t>(batch.size())));
+    fd_pick_ = batch.fragment_descriptors.col(pick);
+  }
+
+  template <class Archive>
+  void td_targets_impl(const Archive& archive, const rl::Batch<float>& batch,
+                       const Eigen::Ref<const VectorX<float>>& fd_star, Rng& rng,
+                       MatrixX<float>& y, parallel::ThreadPool* pool) {
     require_setup();
     const auto n = static_cast<Eigen::Index>(batch.size());
     fd_star_ = fd_star.replicate(1, n);
@@ -217,11 +305,16 @@ class MiqdEmitter {
       rewards_ += static_cast<float>(p_.mi_weight) * bonus_;
     }
     next_.resize(1, n);
-    targets_->next_values(*critic_, batch, fd_star_, rng, next_);
+    if (pool != nullptr) {
+      targets_->next_values(*critic_, batch, fd_star_, rng, next_, *pool);
+    } else {
+      targets_->next_values(*critic_, batch, fd_star_, rng, next_);
+    }
     y.resize(1, n);
     critic_->compute_targets(rewards_, batch.dones, next_, y);
   }
 
+ public:
   /**
    * @brief The cells whose teams bootstrap the target for `fd` (by default N_K(fd), the
    * elites nearest fd, eq. 13).
@@ -350,7 +443,8 @@ class MiqdEmitter {
   std::unique_ptr<Intrinsic> intrinsic_;
   std::unique_ptr<rl::TeamSetMaxValues<float>> targets_;
   std::unique_ptr<variation::PolicyGradient<float>> pg_;
-  rl::Batch<float> batch_;
+  std::array<rl::Batch<float>, 2> batches_;  // step k's batch and step k + 1's (MINE beside)
+  std::vector<std::size_t> perm_;            // MINE's marginal shuffle of the next batch
   VectorX<float> fd_pick_;
   MatrixX<float> fd_star_, rewards_, bonus_, next_, y_, step_descriptors_;
   double last_critic_loss_ = 0, last_mi_ = 0;

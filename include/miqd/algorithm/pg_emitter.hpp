@@ -51,7 +51,9 @@ struct PgEmitterParams {
  *
  * Each iteration:
  * - prepare: `critic_steps` MATD3 steps (twin centralised critic, target policy smoothing,
- *   clipped double-Q, delayed greedy-actor updates) on batches of the replay buffer;
+ *   clipped double-Q, delayed greedy-actor updates) on batches of the replay buffer, the
+ *   critic's two heads as two tasks on the loop's thread pool (rl::Matd3 on a pool: the
+ *   same networks for any thread count);
  * - emit: parents drawn uniformly from the archive climb dQ_1/du (variation::PolicyGradient,
  *   MIQD paper eq. 9 without a descriptor), concurrently on the loop's thread pool; the last
  *   slot holds a copy of the greedy team actor when `inject_greedy_actor`;
@@ -120,19 +122,18 @@ class PgEmitter {
 
   /**
    * @brief Trains the critic and greedy actor for `critic_steps` steps.
-   * @param ctx the loop context (unused).
+   * @param ctx the loop context (its thread pool runs the critic's heads).
    * @param rng batch sampling and smoothing noise.
    */
   template <class Ctx>
   void prepare(Ctx& ctx, Rng& rng) {
-    (void)ctx;
     require_setup();
     if (!trainable()) return;
     if constexpr (std::is_same_v<Reward, intrinsic::None<float>>) {
-      last_stats_ = matd3_->train(*buffer_, p_.critic_steps, rng);
+      last_stats_ = matd3_->train(*buffer_, p_.critic_steps, rng, ctx.pool);
     } else {
       // The Reward's value replaces the environment's (QD-PG's diversity critic).
-      last_stats_ = matd3_->train(*buffer_, p_.critic_steps, rng,
+      last_stats_ = matd3_->train(*buffer_, p_.critic_steps, rng, ctx.pool,
                                   [&](const rl::Batch<float>& b, MatrixX<float>& r) {
                                     reward_->rewards(b, MatrixX<float>(), r);
                                   });

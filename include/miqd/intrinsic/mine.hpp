@@ -239,7 +239,34 @@ class Mine {
   double train(const Eigen::Ref<const matrix_type>& x, const Eigen::Ref<const matrix_type>& z,
                Rng& rng) {
     detail::shuffle_permutation(perm_, static_cast<std::size_t>(x.cols()), rng);
-    const auto out = forward_pairs(x, z, perm_, "intrinsic::Mine::train");
+    return train(x, z, std::span<const std::size_t>(perm_));
+  }
+
+  /**
+   * @brief The marginal shuffle that train(x, z, rng) draws for a batch of `n` pairs: the
+   * same numbers from `rng`, in the same order.
+   *
+   * With train(x, z, perm) this splits a step into its random part, taken where the
+   * caller's stream is, and its computation, which may then run elsewhere (MIQD trains
+   * MINE beside its critic): `draw_marginals(n, rng, p); train(x, z, p)` is exactly
+   * `train(x, z, rng)`.
+   * @param n batch size. @param rng the stream. @param perm output, a permutation of 0..n-1.
+   */
+  void draw_marginals(std::size_t n, Rng& rng, std::vector<std::size_t>& perm) const {
+    detail::shuffle_permutation(perm, n, rng);
+  }
+
+  /**
+   * @brief One Adam ascent step, as train(x, z, rng), with the marginal pairs
+   * (x_i, z_perm[i]) given (see draw_marginals()).
+   * @param x `x_size() x n`, n >= 2. @param z `z_size() x n`.
+   * @param perm the marginal permutation, n indices in [0, n).
+   * @return the DV estimate on this batch, before the step.
+   * @throws DimensionError on a shape mismatch; NumericError when T diverges.
+   */
+  double train(const Eigen::Ref<const matrix_type>& x, const Eigen::Ref<const matrix_type>& z,
+               std::span<const std::size_t> perm) {
+    const auto out = forward_pairs(x, z, perm, "intrinsic::Mine::train");
     const DvTerms t = terms(out);
     check_finite(t, "intrinsic::Mine::train");
     if (!has_mean_) {
@@ -318,6 +345,18 @@ class Mine {
    */
   double train(const batch_type& batch, Rng& rng) {
     return train(batch_x(batch), batch.fragment_descriptors, rng);
+  }
+
+  /**
+   * @brief One train() step on a replay batch with the marginal shuffle given (see
+   * draw_marginals()): `draw_marginals(batch.size(), rng, p); train(batch, p)` is exactly
+   * `train(batch, rng)`.
+   * @param batch the mini-batch. @param perm the marginal permutation.
+   * @return the DV estimate on the batch, before the step.
+   * @throws DimensionError when the batch's sizes do not match x_size() and z_size().
+   */
+  double train(const batch_type& batch, std::span<const std::size_t> perm) {
+    return train(batch_x(batch), batch.fragment_descriptors, perm);
   }
 
   /**

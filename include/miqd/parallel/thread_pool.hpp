@@ -40,7 +40,13 @@ namespace miqd::parallel {
  * index `i`, and uses `worker` only to pick scratch space.
  *
  * The pool has no global state: it owns its threads, which wait on a condition variable
- * between loops and are joined by the destructor.
+ * between loops and are joined by the destructor. A background thread that wakes after
+ * the caller has already run every index of a loop does not join it, so on a machine
+ * whose other cores are busy a short loop costs no wait for a thread to be scheduled.
+ *
+ * parallel::run() runs the same loop body on a pool or, without one, inline in index
+ * order: code that can take an optional pool (the critics' training, for example) has one
+ * path for both, and with it the same results.
  */
 class ThreadPool {
  public:
@@ -120,17 +126,18 @@ class ThreadPool {
       std::lock_guard<std::mutex> lock(mutex_);
       job_ = &job;
       caller_ = std::this_thread::get_id();
-      active_ = workers_.size();
       ++generation_;
     }
     wake_.notify_all();
     run_indices(job, 0);
     {
-      // Every background thread checks in and out of each loop, so after this wait none
-      // of them touches `job` (which lives on this stack frame) any more.
+      // Every index has been claimed. A background thread joins the loop only while job_
+      // points at it and counts itself in active_ (both under the mutex), so once job_ is
+      // cleared and active_ is 0 none of them touches `job` (which lives on this stack
+      // frame) any more; one that wakes later sees no job and goes back to sleep.
       std::unique_lock<std::mutex> lock(mutex_);
-      done_.wait(lock, [this] { return active_ == 0; });
       job_ = nullptr;
+      done_.wait(lock, [this] { return active_ == 0; });
       caller_ = std::thread::id();
     }
     finish(job);
@@ -189,6 +196,8 @@ class ThreadPool {
       if (stop_) return;
       seen = generation_;
       Job* job = job_;
+      if (job == nullptr) continue;  // woke after the caller finished that loop
+      ++active_;
       lock.unlock();
       run_indices(*job, worker);
       lock.lock();
@@ -216,9 +225,40 @@ class ThreadPool {
   std::condition_variable done_;   // the last background thread left the loop
   Job* job_ = nullptr;
   std::thread::id caller_;
-  std::size_t active_ = 0;
+  std::size_t active_ = 0;         // background threads inside the current loop
   std::uint64_t generation_ = 0;
   bool stop_ = false;
 };
+
+/**
+ * @brief Runs f(i, worker) for every i in [0, n): on `pool` when one is given
+ * (ThreadPool::parallel_for), else inline on the caller, in index order, as worker 0.
+ *
+ * @tparam F callable as `f(std::size_t i, std::size_t worker)`.
+ * @param pool the pool, or nullptr for the inline loop.
+ * @param n number of iterations.
+ * @param f the loop body.
+ *
+ * Both ways run the same body once per index, so a body whose effects are keyed on `i`
+ * gives the same results with or without a pool, whatever its size. An exception is
+ * handled as parallel_for handles it: every index runs, then the one of the smallest index
+ * that threw is rethrown.
+ */
+template <class F>
+void run(ThreadPool* pool, std::size_t n, F&& f) {
+  if (pool != nullptr) {
+    pool->parallel_for(n, f);
+    return;
+  }
+  std::exception_ptr error;
+  for (std::size_t i = 0; i < n; ++i) {
+    try {
+      f(i, std::size_t{0});
+    } catch (...) {
+      if (!error) error = std::current_exception();
+    }
+  }
+  if (error) std::rethrow_exception(error);
+}
 
 }  // namespace miqd::parallel

@@ -22,6 +22,7 @@
 #include <miqd/core/error.hpp>
 #include <miqd/core/rng.hpp>
 #include <miqd/nn/team.hpp>
+#include <miqd/parallel/thread_pool.hpp>
 #include <miqd/rl/detail/binary_io.hpp>
 #include <miqd/rl/greedy_actor.hpp>
 #include <miqd/rl/replay_buffer.hpp>
@@ -76,6 +77,15 @@ struct Matd3Stats {
  * For other Bellman targets (a conditioned critic, intrinsic rewards, MIQD's neighbour
  * maximum) use critic_step() with your own TargetValueProvider and conditioning.
  *
+ * **On a thread pool.** The overloads of train() and critic_step() that take a
+ * parallel::ThreadPool run the critic's two heads as two tasks (TwinCritic: the target
+ * heads' forwards for V(s'), then each head's forward, backward, Adam step and Polyak
+ * step). The steps themselves stay one chain in their order, and everything drawn from
+ * `rng` (batches, smoothing noise) is drawn on the caller in the same order as without a
+ * pool; the actor step, which reads the updated Q_1 and feeds the next target, stays on
+ * the caller. So the trained networks are bit for bit the same with or without a pool and
+ * for any pool size.
+ *
  * @tparam T scalar type.
  */
 template <class T = Scalar>
@@ -123,7 +133,19 @@ class Matd3 {
    * @throws DimensionError when the buffer's layout does not match.
    */
   Matd3Stats train(const ReplayBuffer<T>& buffer, std::size_t steps, Rng& rng) {
-    return train(buffer, steps, rng, [](const Batch<T>&, MatrixX<T>& r) { (void)r; });
+    return train_impl(buffer, steps, rng, no_relabel, nullptr);
+  }
+
+  /**
+   * @brief As train(buffer, steps, rng), the critic's heads as tasks on `pool` (the same
+   * networks for any pool size; see the class).
+   * @param buffer the replay buffer. @param steps number of critic steps.
+   * @param rng batch sampling and smoothing noise. @param pool runs the heads.
+   * @return losses and counts of this call.
+   */
+  Matd3Stats train(const ReplayBuffer<T>& buffer, std::size_t steps, Rng& rng,
+                   parallel::ThreadPool& pool) {
+    return train_impl(buffer, steps, rng, no_relabel, &pool);
   }
 
   /**
@@ -137,37 +159,22 @@ class Matd3 {
    */
   template <class Relabel>
   Matd3Stats train(const ReplayBuffer<T>& buffer, std::size_t steps, Rng& rng, Relabel&& relabel) {
-    const auto& l = buffer.layout();
-    if (l.state_size != critic_.state_size() || l.action_size != critic_.action_size() ||
-        l.observation_size != actor_.observation_size()) {
-      throw DimensionError("Matd3::train: buffer layout (state " + std::to_string(l.state_size) +
-                           ", observations " + std::to_string(l.observation_size) +
-                           ", actions " + std::to_string(l.action_size) +
-                           ") does not match the critic and actors");
-    }
-    if (critic_.conditioning_size() > 0) {
-      throw ConfigError("Matd3::train: the critic is conditioned on a descriptor; train it with "
-                        "critic_step() and the conditioning your method chooses");
-    }
-    Matd3Stats stats;
-    const MatrixX<T> none;
-    for (std::size_t k = 0; k < steps; ++k) {
-      buffer.sample(batch_, params_.batch_size, rng);
-      rewards_ = batch_.rewards;
-      relabel(static_cast<const Batch<T>&>(batch_), rewards_);
-      stats.critic_loss += critic_step(batch_, none, rewards_, targets_, rng);
-      ++stats.critic_steps;
-      const bool actor_turn = (++steps_ % params_.policy_delay) == 0;
-      if (params_.critic_target_every_step || actor_turn) critic_.soft_update_targets();
-      if (actor_turn) {
-        stats.actor_q += actor_.update(critic_, batch_, none);
-        actor_.soft_update_target();
-        ++stats.actor_steps;
-      }
-    }
-    if (stats.critic_steps > 0) stats.critic_loss /= static_cast<double>(stats.critic_steps);
-    if (stats.actor_steps > 0) stats.actor_q /= static_cast<double>(stats.actor_steps);
-    return stats;
+    return train_impl(buffer, steps, rng, relabel, nullptr);
+  }
+
+  /**
+   * @brief As train(buffer, steps, rng, relabel), the critic's heads as tasks on `pool`
+   * (relabel runs on the caller; the same networks for any pool size).
+   * @tparam Relabel callable as `relabel(const Batch<T>& batch, MatrixX<T>& rewards)`.
+   * @param buffer the replay buffer. @param steps number of critic steps.
+   * @param rng batch sampling and smoothing noise. @param pool runs the heads.
+   * @param relabel the reward rewriter.
+   * @return losses and counts of this call.
+   */
+  template <class Relabel>
+  Matd3Stats train(const ReplayBuffer<T>& buffer, std::size_t steps, Rng& rng,
+                   parallel::ThreadPool& pool, Relabel&& relabel) {
+    return train_impl(buffer, steps, rng, relabel, &pool);
   }
 
   /**
@@ -220,15 +227,93 @@ class Matd3 {
     requires TargetValueProvider<P, T>
   double critic_step(const Batch<T>& batch, const Eigen::Ref<const MatrixX<T>>& d,
                      const Eigen::Ref<const MatrixX<T>>& rewards, P& provider, Rng& rng) {
-    const auto n = batch.actions.cols();
-    next_values_.resize(1, n);
-    y_.resize(1, n);
-    provider.next_values(critic_, batch, d, rng, next_values_);
-    critic_.compute_targets(rewards, batch.dones, next_values_, y_);
-    return critic_.update(batch.states, batch.actions, d, y_);
+    return critic_step_impl(batch, d, rewards, provider, rng, nullptr, AfterUpdate::nothing);
+  }
+
+  /**
+   * @brief As critic_step(batch, d, rewards, provider, rng), the critic's heads as tasks
+   * on `pool`, optionally followed by the target critic's Polyak step (the same networks
+   * for any pool size; see the class).
+   * @tparam P a TargetValueProvider; its pool form is used when it has one
+   *         (ParallelTargetValueProvider).
+   * @param batch the batch. @param d conditioning (see above). @param rewards the rewards.
+   * @param provider computes V(s'). @param rng stream passed to the provider.
+   * @param pool runs the heads.
+   * @param after AfterUpdate::soft_update_targets: also critic().soft_update_targets().
+   * @return the TD loss before the step.
+   */
+  template <class P>
+    requires TargetValueProvider<P, T>
+  double critic_step(const Batch<T>& batch, const Eigen::Ref<const MatrixX<T>>& d,
+                     const Eigen::Ref<const MatrixX<T>>& rewards, P& provider, Rng& rng,
+                     parallel::ThreadPool& pool, AfterUpdate after = AfterUpdate::nothing) {
+    return critic_step_impl(batch, d, rewards, provider, rng, &pool, after);
   }
 
  private:
+  static constexpr auto no_relabel = [](const Batch<T>&, MatrixX<T>& r) { (void)r; };
+
+  template <class Relabel>
+  Matd3Stats train_impl(const ReplayBuffer<T>& buffer, std::size_t steps, Rng& rng,
+                        Relabel& relabel, parallel::ThreadPool* pool) {
+    const auto& l = buffer.layout();
+    if (l.state_size != critic_.state_size() || l.action_size != critic_.action_size() ||
+        l.observation_size != actor_.observation_size()) {
+      throw DimensionError("Matd3::train: buffer layout (state " + std::to_string(l.state_size) +
+                           ", observations " + std::to_string(l.observation_size) +
+                           ", actions " + std::to_string(l.action_size) +
+                           ") does not match the critic and actors");
+    }
+    if (critic_.conditioning_size() > 0) {
+      throw ConfigError("Matd3::train: the critic is conditioned on a descriptor; train it with "
+                        "critic_step() and the conditioning your method chooses");
+    }
+    Matd3Stats stats;
+    const MatrixX<T> none;
+    for (std::size_t k = 0; k < steps; ++k) {
+      buffer.sample(batch_, params_.batch_size, rng);
+      rewards_ = batch_.rewards;
+      relabel(static_cast<const Batch<T>&>(batch_), rewards_);
+      const bool actor_turn = ((steps_ + 1) % params_.policy_delay) == 0;
+      // The target critic's Polyak step runs within each head's task, right after its
+      // Adam step (each head's target depends on that head only).
+      const AfterUpdate after = params_.critic_target_every_step || actor_turn
+                                    ? AfterUpdate::soft_update_targets
+                                    : AfterUpdate::nothing;
+      stats.critic_loss += critic_step_impl(batch_, none, rewards_, targets_, rng, pool, after);
+      ++stats.critic_steps;
+      ++steps_;
+      if (actor_turn) {
+        stats.actor_q += actor_.update(critic_, batch_, none);
+        actor_.soft_update_target();
+        ++stats.actor_steps;
+      }
+    }
+    if (stats.critic_steps > 0) stats.critic_loss /= static_cast<double>(stats.critic_steps);
+    if (stats.actor_steps > 0) stats.actor_q /= static_cast<double>(stats.actor_steps);
+    return stats;
+  }
+
+  template <class P>
+  double critic_step_impl(const Batch<T>& batch, const Eigen::Ref<const MatrixX<T>>& d,
+                          const Eigen::Ref<const MatrixX<T>>& rewards, P& provider, Rng& rng,
+                          parallel::ThreadPool* pool, AfterUpdate after) {
+    const auto n = batch.actions.cols();
+    next_values_.resize(1, n);
+    y_.resize(1, n);
+    if constexpr (ParallelTargetValueProvider<P, T>) {
+      if (pool != nullptr) {
+        provider.next_values(critic_, batch, d, rng, next_values_, *pool);
+      } else {
+        provider.next_values(critic_, batch, d, rng, next_values_);
+      }
+    } else {
+      provider.next_values(critic_, batch, d, rng, next_values_);
+    }
+    critic_.compute_targets(rewards, batch.dones, next_values_, y_);
+    return critic_.update(batch.states, batch.actions, d, y_, pool, after, [] {});
+  }
+
   static Matd3Params validated(Matd3Params p) {
     if (p.batch_size == 0 || p.policy_delay == 0) {
       throw ConfigError("Matd3: batch_size and policy_delay must be positive, got " +

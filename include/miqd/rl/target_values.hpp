@@ -24,6 +24,7 @@
 #include <miqd/core/error.hpp>
 #include <miqd/core/rng.hpp>
 #include <miqd/nn/team.hpp>
+#include <miqd/parallel/thread_pool.hpp>
 #include <miqd/rl/detail/team_actor.hpp>
 #include <miqd/rl/replay_buffer.hpp>
 #include <miqd/rl/twin_critic.hpp>
@@ -57,6 +58,11 @@ namespace miqd::rl {
  * Semantics: `v` depends only on the critic's target heads, the batch's next states and
  * observations, `d` and draws from `rng`; the provider must not modify the critic's
  * online heads.
+ *
+ * A provider may also offer `p.next_values(critic, b, d, rng, v, pool)` with a
+ * `parallel::ThreadPool& pool` (ParallelTargetValueProvider): the same values, with
+ * independent work (the two target heads) spread over the pool. Matd3 calls that form when
+ * it trains on a pool.
  */
 template <class P, class T = Scalar>
 concept TargetValueProvider =
@@ -64,6 +70,19 @@ concept TargetValueProvider =
              const Eigen::Ref<const MatrixX<T>>& d, Rng& rng, Eigen::Ref<MatrixX<T>> v) {
       p.next_values(critic, b, d, rng, v);
     };
+
+/**
+ * @brief A TargetValueProvider that can also use a thread pool:
+ * `p.next_values(critic, b, d, rng, v, pool)` gives the same `v` (bit for bit, for any pool
+ * size) as `p.next_values(critic, b, d, rng, v)` and draws the same numbers from `rng`.
+ * @tparam P the type to check. @tparam T scalar type.
+ */
+template <class P, class T = Scalar>
+concept ParallelTargetValueProvider =
+    TargetValueProvider<P, T> &&
+    requires(P& p, TwinCritic<T>& critic, const Batch<T>& b,
+             const Eigen::Ref<const MatrixX<T>>& d, Rng& rng, Eigen::Ref<MatrixX<T>> v,
+             parallel::ThreadPool& pool) { p.next_values(critic, b, d, rng, v, pool); };
 
 /**
  * @brief TD3's target policy smoothing: u' = clip(pi'(o') + clip(eps, -c, c), low, high),
@@ -179,6 +198,20 @@ class TargetActorValues {
     critic.target_min_q(batch.next_states, u_, d, v);
   }
 
+  /**
+   * @brief As next_values(critic, batch, d, rng, v), the two target heads as two tasks on
+   * `pool` (TwinCritic::target_min_q; the same values for any pool size).
+   * @param critic the critic. @param batch the batch. @param d conditioning.
+   * @param rng smoothing noise (drawn on the caller, as without a pool).
+   * @param v output, 1 x n. @param pool runs the heads.
+   */
+  void next_values(TwinCritic<T>& critic, const Batch<T>& batch,
+                   const Eigen::Ref<const MatrixX<T>>& d, Rng& rng, Eigen::Ref<MatrixX<T>> v,
+                   parallel::ThreadPool& pool) {
+    next_actions(batch.next_observations, rng, u_);
+    critic.target_min_q(batch.next_states, u_, d, v, pool);
+  }
+
  private:
   detail::TeamBatchActor<T> actor_;
   TargetSmoothingParams smoothing_;
@@ -204,6 +237,12 @@ class TargetActorValues {
  *
  * The teams are read in place: the spans given to set_teams() must stay valid while
  * next_values() may run.
+ *
+ * Order of work: every candidate's actions are computed first (team by team, each with
+ * its smoothing noise drawn in turn), then each target head scores all candidates
+ * (TwinCritic::target_min_q over several action sets; with a pool, the two heads are two
+ * tasks), then the maximum is taken over the candidates in team order. Only the heads
+ * run concurrently, each on its own network, so the values do not depend on the pool.
  *
  * @tparam T scalar type.
  */
@@ -253,29 +292,54 @@ class TeamSetMaxValues {
    */
   void next_values(TwinCritic<T>& critic, const Batch<T>& batch,
                    const Eigen::Ref<const MatrixX<T>>& d, Rng& rng, Eigen::Ref<MatrixX<T>> v) {
-    if (teams_.empty()) throw ConfigError("TeamSetMaxValues::next_values: no teams set");
-    const auto n = batch.next_observations.cols();
-    u_.resize(static_cast<Eigen::Index>(shape_->action_size()), n);
-    q_.resize(1, n);
-    for (std::size_t i = 0; i < teams_.size(); ++i) {
-      actor_->rebind(teams_[i]);
-      actor_->forward(batch.next_observations, u_);
-      detail::smooth_actions(u_, smoothing_, rng);
-      critic.target_min_q(batch.next_states, u_, d, q_);
-      if (i == 0) {
-        v = q_;
-      } else {
-        v = v.cwiseMax(q_);
-      }
-    }
+    next_values_impl(critic, batch, d, rng, v, nullptr);
+  }
+
+  /**
+   * @brief As next_values(critic, batch, d, rng, v), the two target heads as two tasks on
+   * `pool` (the same values for any pool size; see the class).
+   * @param critic the critic. @param batch the batch. @param d conditioning.
+   * @param rng smoothing noise (drawn on the caller, as without a pool).
+   * @param v output, 1 x n. @param pool runs the heads.
+   * @throws ConfigError when no team was set.
+   */
+  void next_values(TwinCritic<T>& critic, const Batch<T>& batch,
+                   const Eigen::Ref<const MatrixX<T>>& d, Rng& rng, Eigen::Ref<MatrixX<T>> v,
+                   parallel::ThreadPool& pool) {
+    next_values_impl(critic, batch, d, rng, v, &pool);
   }
 
  private:
   std::shared_ptr<const detail::TeamShape> shape_;
   TargetSmoothingParams smoothing_;
   std::vector<std::span<const T>> teams_;
+  void next_values_impl(TwinCritic<T>& critic, const Batch<T>& batch,
+                        const Eigen::Ref<const MatrixX<T>>& d, Rng& rng,
+                        Eigen::Ref<MatrixX<T>> v, parallel::ThreadPool* pool) {
+    if (teams_.empty()) throw ConfigError("TeamSetMaxValues::next_values: no teams set");
+    const auto n = batch.next_observations.cols();
+    const auto k = teams_.size();
+    if (u_.size() < k) u_.resize(k);
+    if (q_.size() < k) q_.resize(k);
+    for (std::size_t i = 0; i < k; ++i) {
+      u_[i].resize(static_cast<Eigen::Index>(shape_->action_size()), n);
+      actor_->rebind(teams_[i]);
+      actor_->forward(batch.next_observations, u_[i]);
+      detail::smooth_actions(u_[i], smoothing_, rng);
+    }
+    critic.target_min_q(batch.next_states, std::span<const MatrixX<T>>(u_.data(), k), d,
+                        std::span<MatrixX<T>>(q_.data(), k), pool);
+    for (std::size_t i = 0; i < k; ++i) {
+      if (i == 0) {
+        v = q_[i];
+      } else {
+        v = v.cwiseMax(q_[i]);
+      }
+    }
+  }
+
   std::optional<detail::TeamBatchActor<T>> actor_;
-  MatrixX<T> u_, q_;
+  std::vector<MatrixX<T>> u_, q_;  // each candidate's actions and min_j Q'_j
 };
 
 }  // namespace miqd::rl

@@ -28,6 +28,7 @@
 #include <miqd/nn/layout.hpp>
 #include <miqd/nn/mlp.hpp>
 #include <miqd/nn/serialize.hpp>
+#include <miqd/parallel/thread_pool.hpp>
 #include <miqd/rl/detail/binary_io.hpp>
 #include <miqd/nn/adam.hpp>
 
@@ -64,6 +65,12 @@ struct TwinCriticParams {
   std::size_t conditioning_size = 0;
 };
 
+/// @brief What TwinCritic::update() does to each head after its Adam step.
+enum class AfterUpdate {
+  nothing,              ///< leave the target heads as they are
+  soft_update_targets,  ///< Polyak-average the head's target, as soft_update_targets()
+};
+
 /**
  * @brief Twin centralised critic Q_j(s, u[, d]), j = 1, 2, with target networks Q'_j.
  *
@@ -91,6 +98,15 @@ struct TwinCriticParams {
  * Batches hold one sample per column. The passes reuse internal workspaces, so one critic
  * must not be used from two threads at once; concurrent readers (policy-gradient offspring)
  * each build their own CriticActionGradient.
+ *
+ * **Parallel heads.** The two heads share nothing but their input: the overloads that take
+ * a parallel::ThreadPool run head 1 and head 2 as two tasks of one parallel loop (the
+ * forward, backward and Adam step of update(), and the Polyak step when asked; the two
+ * target forwards of target_min_q()), and combine the heads' results afterwards on the
+ * caller, in head order (the loss as loss_1 + loss_2, the target as min(Q'_1, Q'_2)).
+ * Each head is computed by the same code on the same network object whichever thread
+ * runs it, so the results are bit for bit those of the overloads without a pool, for any
+ * pool size. Those overloads run the same two tasks inline, head 1 first.
  *
  * @tparam T scalar type (float by default).
  */
@@ -176,10 +192,59 @@ class TwinCritic {
    */
   void target_min_q(const Eigen::Ref<const MatrixX<T>>& s, const Eigen::Ref<const MatrixX<T>>& u,
                     const Eigen::Ref<const MatrixX<T>>& d, Eigen::Ref<MatrixX<T>> out) {
-    assemble(s, u, d);
-    check_out("TwinCritic::target_min_q: out", out);
-    out = targets_[0].forward_batch(input_);
-    out = out.cwiseMin(targets_[1].forward_batch(input_));
+    target_min_q_impl(s, u, d, out, nullptr);
+  }
+
+  /**
+   * @brief As target_min_q(s, u, d, out), the two target heads as two tasks on `pool`
+   * (same result, see the class).
+   * @param s states. @param u joint actions. @param d descriptors (see q_values()).
+   * @param out output, 1 x n.
+   * @param pool runs the heads; not one the caller is running a loop body of.
+   * @throws DimensionError on a shape mismatch.
+   */
+  void target_min_q(const Eigen::Ref<const MatrixX<T>>& s, const Eigen::Ref<const MatrixX<T>>& u,
+                    const Eigen::Ref<const MatrixX<T>>& d, Eigen::Ref<MatrixX<T>> out,
+                    parallel::ThreadPool& pool) {
+    target_min_q_impl(s, u, d, out, &pool);
+  }
+
+  /**
+   * @brief min_j Q'_j(s, u_i, d) for several joint actions u_i of the same states, e.g.
+   * the actions of several candidate teams (rl::TeamSetMaxValues).
+   *
+   * Equal, for every i, to target_min_q(s, us[i], d, outs[i]) called for i = 0, 1, ... in
+   * turn: each target head evaluates the u_i in that order. With a pool the two heads are
+   * two tasks of one parallel loop (see the class).
+   *
+   * @param s states, state_size x n.
+   * @param us joint actions, each action_size x n.
+   * @param d descriptors, conditioning_size x n (anything empty when that size is 0).
+   * @param outs outputs, one per element of `us`, resized to 1 x n.
+   * @param pool runs the heads, or nullptr to run them inline.
+   * @throws DimensionError on a shape mismatch or when `outs` and `us` differ in size.
+   */
+  void target_min_q(const Eigen::Ref<const MatrixX<T>>& s, std::span<const MatrixX<T>> us,
+                    const Eigen::Ref<const MatrixX<T>>& d, std::span<MatrixX<T>> outs,
+                    parallel::ThreadPool* pool = nullptr) {
+    if (outs.size() != us.size()) {
+      throw DimensionError("TwinCritic::target_min_q: " + std::to_string(us.size()) +
+                           " action sets but " + std::to_string(outs.size()) + " outputs");
+    }
+    if (inputs_.size() < us.size()) inputs_.resize(us.size());
+    for (auto& h : head_values_) {
+      if (h.size() < us.size()) h.resize(us.size());
+    }
+    for (std::size_t i = 0; i < us.size(); ++i) assemble_into(inputs_[i], s, us[i], d);
+    parallel::run(pool, num_heads, [&](std::size_t j, std::size_t) {
+      for (std::size_t i = 0; i < us.size(); ++i) {
+        head_values_[j][i] = targets_[j].forward_batch(inputs_[i]);
+      }
+    });
+    for (std::size_t i = 0; i < us.size(); ++i) {
+      outs[i] = head_values_[0][i];
+      outs[i] = outs[i].cwiseMin(head_values_[1][i]);
+    }
   }
 
   /**
@@ -221,19 +286,45 @@ class TwinCritic {
    */
   double update(const Eigen::Ref<const MatrixX<T>>& s, const Eigen::Ref<const MatrixX<T>>& u,
                 const Eigen::Ref<const MatrixX<T>>& d, const Eigen::Ref<const MatrixX<T>>& y) {
-    assemble(s, u, d);
-    check_out("TwinCritic::update: y", y);
-    const auto n = input_.cols();
-    double loss = 0.0;
-    for (std::size_t j = 0; j < num_heads; ++j) {
-      const auto q = heads_[j].forward_batch(input_);
-      err_ = q - y;
-      loss += static_cast<double>(err_.squaredNorm()) / static_cast<double>(n);
-      err_ *= T(2) / static_cast<T>(n);  // dL/dQ_j
-      heads_[j].backward(err_, grad_[j]);
-      adam_[j].step(heads_[j].parameter_span(), span_of(grad_[j]));
-    }
-    return loss;
+    return update_impl(s, u, d, y, nullptr, AfterUpdate::nothing, [] {});
+  }
+
+  /**
+   * @brief As update(s, u, d, y), the two heads as two tasks on `pool` (same result, see
+   * the class), optionally followed by each head's Polyak step within its task.
+   * @param s states. @param u joint actions. @param d descriptors (see q_values()).
+   * @param y TD targets, 1 x n.
+   * @param pool runs the heads; not one the caller is running a loop body of.
+   * @param after AfterUpdate::soft_update_targets: then theta'_j <- tau theta_j +
+   *        (1 - tau) theta'_j with params().tau, as soft_update_targets() after update().
+   * @return the loss before the step.
+   * @throws DimensionError on a shape mismatch.
+   */
+  double update(const Eigen::Ref<const MatrixX<T>>& s, const Eigen::Ref<const MatrixX<T>>& u,
+                const Eigen::Ref<const MatrixX<T>>& d, const Eigen::Ref<const MatrixX<T>>& y,
+                parallel::ThreadPool& pool, AfterUpdate after = AfterUpdate::nothing) {
+    return update_impl(s, u, d, y, &pool, after, [] {});
+  }
+
+  /**
+   * @brief As update(s, u, d, y, pool, after), with `beside()` as one more task of the same
+   * parallel loop: work independent of this critic that can overlap its heads (MIQD trains
+   * its MINE estimator there). It runs first, before head 1 when there is no pool.
+   * @tparam Beside callable as `beside()`; it must not use this critic.
+   * @param s states. @param u joint actions. @param d descriptors (see q_values()).
+   * @param y TD targets, 1 x n.
+   * @param pool runs the tasks, or nullptr to run them inline.
+   * @param after what each head does after its Adam step.
+   * @param beside the extra task. If it throws, the heads still take their steps and the
+   *        exception is rethrown afterwards.
+   * @return the loss before the step.
+   * @throws DimensionError on a shape mismatch.
+   */
+  template <class Beside>
+  double update(const Eigen::Ref<const MatrixX<T>>& s, const Eigen::Ref<const MatrixX<T>>& u,
+                const Eigen::Ref<const MatrixX<T>>& d, const Eigen::Ref<const MatrixX<T>>& y,
+                parallel::ThreadPool* pool, AfterUpdate after, Beside&& beside) {
+    return update_impl(s, u, d, y, pool, after, beside);
   }
 
   /**
@@ -241,11 +332,7 @@ class TwinCritic {
    * @param tau the rate; params().tau when negative (the default).
    */
   void soft_update_targets(double tau = -1.0) {
-    const T t = static_cast<T>(tau < 0 ? params_.tau : tau);
-    for (std::size_t j = 0; j < num_heads; ++j) {
-      auto target = targets_[j].parameters();
-      target = t * heads_[j].parameters() + (T(1) - t) * target;
-    }
+    for (std::size_t j = 0; j < num_heads; ++j) soft_update_target(j, tau);
   }
 
   /// Copies the online heads into the targets (tau = 1).
@@ -328,8 +415,71 @@ class TwinCritic {
     return nn::Mlp<T>(std::move(sizes), std::move(acts));  // validates the widths
   }
 
+  // Polyak step of target head j.
+  void soft_update_target(std::size_t j, double tau) {
+    const T t = static_cast<T>(tau < 0 ? params_.tau : tau);
+    auto target = targets_[j].parameters();
+    target = t * heads_[j].parameters() + (T(1) - t) * target;
+  }
+
+  void target_min_q_impl(const Eigen::Ref<const MatrixX<T>>& s,
+                         const Eigen::Ref<const MatrixX<T>>& u,
+                         const Eigen::Ref<const MatrixX<T>>& d, Eigen::Ref<MatrixX<T>> out,
+                         parallel::ThreadPool* pool) {
+    assemble(s, u, d);
+    check_out("TwinCritic::target_min_q: out", out);
+    for (auto& h : head_values_) {
+      if (h.empty()) h.resize(1);
+    }
+    parallel::run(pool, num_heads, [&](std::size_t j, std::size_t) {
+      head_values_[j][0] = targets_[j].forward_batch(input_);
+    });
+    out = head_values_[0][0];
+    out = out.cwiseMin(head_values_[1][0]);
+  }
+
+  // Forward, backward and Adam step of head j on input_ (then its Polyak step when asked);
+  // returns its mean squared TD error.
+  double update_head(std::size_t j, const Eigen::Ref<const MatrixX<T>>& y, AfterUpdate after) {
+    const auto n = input_.cols();
+    const auto q = heads_[j].forward_batch(input_);
+    MatrixX<T>& err = err_[j];
+    err = q - y;
+    const double loss = static_cast<double>(err.squaredNorm()) / static_cast<double>(n);
+    err *= T(2) / static_cast<T>(n);  // dL/dQ_j
+    heads_[j].backward(err, grad_[j]);
+    adam_[j].step(heads_[j].parameter_span(), span_of(grad_[j]));
+    if (after == AfterUpdate::soft_update_targets) soft_update_target(j, -1.0);
+    return loss;
+  }
+
+  template <class Beside>
+  double update_impl(const Eigen::Ref<const MatrixX<T>>& s, const Eigen::Ref<const MatrixX<T>>& u,
+                     const Eigen::Ref<const MatrixX<T>>& d, const Eigen::Ref<const MatrixX<T>>& y,
+                     parallel::ThreadPool* pool, AfterUpdate after, Beside&& beside) {
+    assemble(s, u, d);
+    check_out("TwinCritic::update: y", y);
+    std::array<double, num_heads> losses{};
+    parallel::run(pool, num_heads + 1, [&](std::size_t i, std::size_t) {
+      if (i == 0) {
+        beside();
+      } else {
+        losses[i - 1] = update_head(i - 1, y, after);
+      }
+    });
+    double loss = 0.0;
+    for (std::size_t j = 0; j < num_heads; ++j) loss += losses[j];
+    return loss;
+  }
+
   void assemble(const Eigen::Ref<const MatrixX<T>>& s, const Eigen::Ref<const MatrixX<T>>& u,
                 const Eigen::Ref<const MatrixX<T>>& d) {
+    assemble_into(input_, s, u, d);
+  }
+
+  // [s; u; d] into `input`, after checking the shapes.
+  void assemble_into(MatrixX<T>& input, const Eigen::Ref<const MatrixX<T>>& s,
+                     const Eigen::Ref<const MatrixX<T>>& u, const Eigen::Ref<const MatrixX<T>>& d) {
     const auto n = u.cols();
     auto check = [n](const char* what, const Eigen::Ref<const MatrixX<T>>& m, std::size_t rows) {
       if (static_cast<std::size_t>(m.rows()) != rows || m.cols() != n) {
@@ -342,12 +492,12 @@ class TwinCritic {
     check("actions", u, action_size_);
     const std::size_t c = params_.conditioning_size;
     if (c > 0 || d.size() > 0) check("descriptors", d, c);
-    if (input_.cols() != n) input_.resize(static_cast<Eigen::Index>(input_size()), n);
+    if (input.cols() != n) input.resize(static_cast<Eigen::Index>(input_size()), n);
     const auto S = static_cast<Eigen::Index>(state_size_);
     const auto A = static_cast<Eigen::Index>(action_size_);
-    input_.topRows(S) = s;
-    input_.middleRows(S, A) = u;
-    if (c > 0) input_.bottomRows(static_cast<Eigen::Index>(c)) = d;
+    input.topRows(S) = s;
+    input.middleRows(S, A) = u;
+    if (c > 0) input.bottomRows(static_cast<Eigen::Index>(c)) = d;
   }
 
   void check_out(const char* what, const Eigen::Ref<const MatrixX<T>>& m) const {
@@ -372,7 +522,9 @@ class TwinCritic {
   std::vector<nn::Adam<T>> adam_;  // one per head
   std::array<VectorX<T>, num_heads> grad_;
   MatrixX<T> input_;  // [s; u; d] of the current batch
-  MatrixX<T> err_;    // 1 x n scratch
+  std::vector<MatrixX<T>> inputs_;  // [s; u_i; d] of several action sets (target_min_q)
+  std::array<MatrixX<T>, num_heads> err_;  // 1 x n scratch of each head
+  std::array<std::vector<MatrixX<T>>, num_heads> head_values_;  // Q'_j of each action set
 };
 
 /**
