@@ -3,8 +3,10 @@
 // transitions recorded), 300 MATD3 critic steps (batch 256, 256-256 critics, greedy actor
 // every 2nd step) and the policy-gradient variation of B/2 - 1 = 3 parents (100 steps
 // each, batch 256), on 1 and 2 threads. Critic training is one sequential chain of
-// dependent updates, so it runs on one thread whatever the pool size; evaluation and the
-// PG offspring are independent per team and spread over the pool.
+// dependent updates; on a pool the twin critic's two heads are two tasks of each step
+// (rl::Matd3 on a pool), while batch sampling and the greedy-actor steps stay on the
+// caller. Evaluation and the PG offspring are independent per team and spread over the
+// pool. bench_iteration_phases times whole iterations of every gradient algorithm.
 //
 // Run: build/release/benchmarks/bench_pga_me_iteration
 // (GLIBC_TUNABLES=glibc.malloc.trim_threshold=268435456 steadies the timings.)
@@ -105,8 +107,9 @@ void BM_CriticTraining(benchmark::State& state) {
   auto& s = setup();
   miqd::Rng rng(3);
   miqd::rl::Matd3<float> matd3(s.env.state_size(), s.layout, {}, rng);
+  miqd::parallel::ThreadPool pool(static_cast<std::size_t>(state.range(0)));
   for (auto _ : state) {
-    auto stats = matd3.train(*s.buffer, 300, rng);
+    auto stats = matd3.train(*s.buffer, 300, rng, pool);
     benchmark::DoNotOptimize(stats.critic_loss);
   }
   state.counters["critic_steps/s"] = benchmark::Counter(300, benchmark::Counter::kIsIterationInvariantRate);
@@ -129,6 +132,6 @@ void BM_PgVariation(benchmark::State& state) {
 }  // namespace
 
 BENCHMARK(BM_Evaluation)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_CriticTraining)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_CriticTraining)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_PgVariation)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_MAIN();
