@@ -1,5 +1,14 @@
 # Each examples/*.cpp is one program named after its file (miqd-run.cpp -> miqd-run).
 find_package(nlohmann_json 3 QUIET)
+# miqd-run's command line (Debian: libcli11-dev, header-only). Without its CMake package
+# the headers are looked for on the include path.
+find_package(CLI11 CONFIG QUIET)
+if(NOT CLI11_FOUND)
+  find_path(MIQD_CLI11_INCLUDE_DIR CLI/CLI.hpp)
+  if(NOT MIQD_CLI11_INCLUDE_DIR)
+    message(FATAL_ERROR "miqd-run needs CLI11 (Debian: apt-get install libcli11-dev, or scripts/install-deps.sh)")
+  endif()
+endif()
 
 # The commit the examples are built from, for the archive.json that miqd-run writes (read
 # when CMake configures; "unknown" outside a git checkout).
@@ -32,6 +41,13 @@ foreach(src IN LISTS miqd_examples)
     MIQD_PYTHON="${MIQD_PLOT_PYTHON}" MIQD_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/scripts/miqd_plot.py")
   if(MIQD_WITH_MUJOCO)
     target_link_libraries(${name} PRIVATE miqd::mujoco)
+  endif()
+  if(name STREQUAL "miqd-run")
+    if(CLI11_FOUND)
+      target_link_libraries(${name} PRIVATE CLI11::CLI11)
+    else()
+      target_include_directories(${name} SYSTEM PRIVATE ${MIQD_CLI11_INCLUDE_DIR})
+    endif()
   endif()
   if(nlohmann_json_FOUND)
     target_link_libraries(${name} PRIVATE nlohmann_json::nlohmann_json)

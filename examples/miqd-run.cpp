@@ -6,7 +6,10 @@
 // checkpoint.bin (+ checkpoint.bin.prev), archive/ (the archive as NumPy files), and, drawn
 // by scripts/miqd_plot.py where matplotlib is installed, archive.png (Figure-4-style
 // heatmap) and curves.png (QD-score, coverage, max fitness). `--resume` continues a killed run from its
-// last checkpoint, exactly as if it had not stopped.
+// last checkpoint, exactly as if it had not stopped: `miqd-run --out DIR --resume` alone
+// continues it with the settings of DIR/config.json. Without --out a run gets a new folder,
+// runs/<algo>-<task>-<YYYYmmdd-HHMMSS>. `miqd-run evaluate --out DIR` replays one elite of a
+// run folder and prints its episode as CSV (run/evaluate.hpp).
 //
 // The folder is locked for the run's life (miqd-run.lock) and proved writable before any
 // work. Ctrl-C or SIGTERM finishes the current iteration, checkpoints and exits 130 / 143
@@ -22,32 +25,30 @@
 #include <iostream>
 #include <sstream>
 #include <string>
+#include <type_traits>
 #include <vector>
 
-#include <miqd/env/coop_point.hpp>
 #include <miqd/io/checkpoint.hpp>
 
 #include <unistd.h>
-#ifdef MIQD_HAS_MUJOCO
-#include <miqd/env/mujoco/mamujoco.hpp>
-#endif
 
 #include "run/algorithms.hpp"
 #include "run/archive_files.hpp"
+#include "run/cli.hpp"
 #include "run/config.hpp"
+#include "run/evaluate.hpp"
 #include "run/memory.hpp"
 #include "run/folder.hpp"
 #include "run/output.hpp"
 #include "run/plots.hpp"
 #include "run/progress.hpp"
+#include "run/tasks.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
 using run::Config;
 using run::UsageError;
-
-const std::vector<std::string>& kAlgorithms = run::algorithm_names();
 
 // The first SIGINT/SIGTERM received, or 0. Only the handler writes it; the iteration loop
 // reads it between iterations. The process-wide flag lives here, in the program, not in the
@@ -87,9 +88,9 @@ void install_stop_handlers() {
   (void)::sigaction(SIGTERM, &sa, nullptr);
 }
 
-/// The command line that continues this run: the same flags with --resume, never --force
-/// (which would delete the checkpoint), quoted for a POSIX shell.
-std::string resume_command(int argc, char** argv) {
+/// The command line that continues this run, quoted for a POSIX shell: the folder's
+/// config.json holds everything else.
+std::string resume_command(const std::string& program, const std::string& out) {
   auto quoted = [](const std::string& a) {
     if (!a.empty() && a.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789-_=./:,+@%") ==
                           std::string::npos)
@@ -98,86 +99,7 @@ std::string resume_command(int argc, char** argv) {
     for (char ch : a) q += ch == '\'' ? std::string("'\\''") : std::string(1, ch);
     return q + "'";
   };
-  std::string cmd = quoted(argv[0]);
-  bool has_resume = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--force") continue;
-    has_resume = has_resume || a == "--resume";
-    cmd += " " + quoted(a);
-  }
-  return has_resume ? cmd : cmd + " --resume";
-}
-constexpr const char* kCheapTask = "coop-point";
-
-std::vector<std::string> task_list() {
-  std::vector<std::string> names;
-#ifdef MIQD_HAS_MUJOCO
-  for (auto n : miqd::env::mujoco::task_names()) names.emplace_back(n);
-#endif
-  names.emplace_back(kCheapTask);
-  return names;
-}
-
-std::string joined(const std::vector<std::string>& v) {
-  std::string s;
-  for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
-  return s;
-}
-
-void print_help() {
-  std::printf(
-      "usage: miqd-run [--flag value ...]\n\n"
-      "Trains a quality-diversity multi-agent algorithm and writes config.json, metrics.csv,\n"
-      "checkpoint.bin, archive/ (NumPy files), archive.png and curves.png into the output folder.\n\nflags:\n");
-  for (const auto& [k, help] : run::keys()) std::printf("  --%-18s %s\n", k.c_str(), help.c_str());
-  std::printf("  --%-18s %s\n", "config FILE", "JSON object with the keys above (flags win)");
-  std::printf("  --%-18s %s\n", "resume", "continue the run in --out from its last checkpoint");
-  std::printf("  --%-18s %s\n", "force",
-              "start a new run in --out even though it holds run files: deletes them first");
-  std::printf("  --%-18s %s\n", "list", "list tasks and algorithms");
-  std::printf("  --%-18s %s\n", "help", "this text");
-  std::printf("\nA fresh run refuses an --out that holds any run file unless --resume or --force\n"
-              "is given (run files: %s).\n"
-              "One miqd-run at a time may use a folder (lock: %s).\n"
-              "Ctrl-C or SIGTERM: the current iteration finishes, a checkpoint is written and the\n"
-              "program prints the command that resumes, then exits 130 (SIGINT) or 143 (SIGTERM);\n"
-              "a second signal exits at once, leaving the last checkpoint.\n",
-              joined(run::run_files()).c_str(), run::kLockFile);
-}
-
-Config parse(int argc, char** argv, bool& list, bool& help, bool& force) {
-  Config c;
-  std::vector<std::pair<std::string, std::string>> flags;
-  std::string config_file;
-  for (int i = 1; i < argc; ++i) {
-    std::string a = argv[i];
-    if (a.rfind("--", 0) != 0) throw UsageError("unexpected argument '" + a + "' (flags start with --)");
-    a = a.substr(2);
-    if (a == "help") { help = true; continue; }
-    if (a == "list") { list = true; continue; }
-    if (a == "resume") { c.resume = true; continue; }
-    if (a == "force") { force = true; continue; }
-    std::string value;
-    if (const auto eq = a.find('='); eq != std::string::npos) {
-      value = a.substr(eq + 1);
-      a = a.substr(0, eq);
-    } else {
-      if (i + 1 >= argc) throw UsageError("--" + a + " needs a value");
-      value = argv[++i];
-    }
-    if (a == "config") config_file = value;
-    else flags.emplace_back(a, value);
-  }
-  if (!config_file.empty()) run::load_file(c, config_file);
-  for (const auto& [k, v] : flags) run::set(c, k, v);
-  if (force && c.resume) throw UsageError("--force and --resume exclude each other (--force deletes the run --resume continues)");
-  const auto tasks = task_list();
-  if (std::find(tasks.begin(), tasks.end(), c.task) == tasks.end())
-    throw UsageError("unknown task '" + c.task + "'; accepted: " + joined(tasks));
-  if (std::find(kAlgorithms.begin(), kAlgorithms.end(), c.algo) == kAlgorithms.end())
-    throw UsageError("unknown algorithm '" + c.algo + "'; accepted: " + joined(kAlgorithms));
-  return c;
+  return quoted(program) + " --out " + quoted(out) + " --resume";
 }
 
 /// The keys that must agree between a checkpoint and a resumed run.
@@ -197,7 +119,7 @@ std::string identity(const Config& c) {
 /// its exact lower bound, -(s + c) per coordinate and step.
 double fitness_offset(const Config& c) {
   const double T = static_cast<double>(c.episode_length);
-  if (c.task == kCheapTask) {
+  if (c.task == run::kCheapTask) {
     const miqd::env::CoopPointParams p;
     return -(p.step_size + p.action_cost) * static_cast<double>(p.num_agents * p.dims_per_agent) * T;
   }
@@ -207,12 +129,42 @@ double fitness_offset(const Config& c) {
   return 0.0;
 }
 
+/// What a checkpoint holds besides the loop, which load_checkpoint() has loaded.
+struct Loaded {
+  std::vector<run::Row> rows;
+  run::EliteOrigins origins;
+};
+
+/// Loads the latest checkpoint of `out` into `algo`, after checking that it belongs to the
+/// run `cfg` describes; `who` ("--resume", "evaluate") starts the messages.
+template <class Algo>
+Loaded load_checkpoint(Algo& algo, const Config& cfg, const fs::path& out, const std::string& who) {
+  auto latest = miqd::io::read_latest_checkpoint(out / "checkpoint.bin");
+  if (!latest.fallback_reason.empty())
+    std::fprintf(stderr, "miqd-run: %s; %s from %s\n", latest.fallback_reason.c_str(),
+                 who == "--resume" ? "resuming" : "reading", latest.source.c_str());
+  auto meta = latest.checkpoint.reader("run");
+  const std::string saved = meta.get_string();
+  if (saved != identity(cfg))
+    throw UsageError(who + ": the checkpoint in '" + out.string() + "' belongs to a different run (" + saved +
+                     ") than this one (" + identity(cfg) + ")");
+  Loaded loaded;
+  auto history = latest.checkpoint.reader("metrics");
+  loaded.rows = run::get_rows(history);
+  const auto& loop_bytes = latest.checkpoint.get("loop");
+  std::istringstream state(std::string(loop_bytes.begin(), loop_bytes.end()));
+  algo.load(state);
+  loaded.origins.read(latest.checkpoint, algo.archive());
+  return loaded;
+}
+
 template <class Algo>
 int drive(Algo& algo, const Config& cfg, const std::vector<int>& /*picture_bins*/,
           const std::vector<std::string>& axis_names, const std::string& resume_with) {
   const fs::path out = cfg.out;
   const fs::path checkpoint_path = out / "checkpoint.bin";
   std::vector<run::Row> rows;
+  run::EliteOrigins origins;
   double seconds_before = 0;
 
   // A run killed before its first checkpoint (written right after initialisation) left
@@ -221,27 +173,16 @@ int drive(Algo& algo, const Config& cfg, const std::vector<int>& /*picture_bins*
   if (cfg.resume && !resuming)
     std::fprintf(stderr, "miqd-run: '%s' holds no checkpoint yet; starting the run from the beginning\n", out.c_str());
   if (resuming) {
-    auto latest = miqd::io::read_latest_checkpoint(checkpoint_path);
-    if (!latest.fallback_reason.empty())
-      std::fprintf(stderr, "miqd-run: %s; resuming from %s\n", latest.fallback_reason.c_str(),
-                   latest.source.c_str());
-    auto meta = latest.checkpoint.reader("run");
-    const std::string saved = meta.get_string();
-    if (saved != identity(cfg))
-      throw UsageError("--resume: the checkpoint in '" + out.string() + "' belongs to a different run (" +
-                       saved + ") than this one (" + identity(cfg) + ")");
-    auto history = latest.checkpoint.reader("metrics");
-    rows = run::get_rows(history);
-    const auto& loop_bytes = latest.checkpoint.get("loop");
-    std::istringstream state(std::string(loop_bytes.begin(), loop_bytes.end()));
-    algo.load(state);
+    auto loaded = load_checkpoint(algo, cfg, out, "--resume");
+    rows = std::move(loaded.rows);
+    origins = std::move(loaded.origins);
     rows.resize(std::min<std::size_t>(rows.size(), algo.iteration() + 1));
     if (!rows.empty()) seconds_before = rows.back().seconds;
     std::fprintf(stderr, "miqd-run: resumed at iteration %zu (%zu evaluations)\n", algo.iteration(),
                  algo.evaluations());
-  } else {
-    run::write_text_atomic(out / "config.json", run::to_json(cfg));
   }
+  // As resolved: on a resume with the iterations, threads and checkpoint interval it runs with.
+  run::write_text_atomic(out / "config.json", run::to_json(cfg));
 
   run::Plotter plotter(out);
   auto save_checkpoint = [&] {
@@ -256,6 +197,7 @@ int drive(Algo& algo, const Config& cfg, const std::vector<int>& /*picture_bins*
     algo.save(state);
     const std::string s = state.str();
     ck.set("loop", std::vector<std::uint8_t>(s.begin(), s.end()));
+    ck.set(run::EliteOrigins::kSection, origins.bytes());
     miqd::io::write_checkpoint(checkpoint_path, ck);
     run::write_archive_folder(out / "archive", algo.archive(), algo.layout(),
                               {cfg.task, cfg.algo, cfg.seed, algo.iteration(), algo.evaluations(), axis_names});
@@ -272,6 +214,7 @@ int drive(Algo& algo, const Config& cfg, const std::vector<int>& /*picture_bins*
                  cfg.algo.c_str(), cfg.task.c_str(), cfg.init_teams, cfg.iterations, cfg.batch);
     g_doing = "initialising the archive with --init-teams random teams";
     rows.push_back(run::to_row(algo.initialise(), elapsed()));
+    origins.observe(algo.archive(), 0);
     // From here on a kill at any moment leaves a checkpoint to resume from.
     save_checkpoint();
   }
@@ -291,6 +234,7 @@ int drive(Algo& algo, const Config& cfg, const std::vector<int>& /*picture_bins*
   g_doing = "running iterations (--batch teams each, on --threads workers)";
   while (algo.iteration() < cfg.iterations && g_stop_signal == 0) {
     rows.push_back(run::to_row(algo.step(), elapsed()));
+    origins.observe(algo.archive(), algo.iteration());
     metrics.append(rows.back());
     progress.update(algo.iteration() - first, fields());
     if (cfg.checkpoint_every && algo.iteration() % cfg.checkpoint_every == 0) save_checkpoint();
@@ -314,11 +258,13 @@ int drive(Algo& algo, const Config& cfg, const std::vector<int>& /*picture_bins*
   return 0;
 }
 
-template <class Env>
-int run_task(const Config& cfg, Env env, const std::vector<std::string>& axis_names,
-             const std::string& resume_with) {
+/**
+ * Builds the algorithm `cfg` describes over `env` and an archive of `shape` and returns
+ * `use(algo, picture_bins)`; refuses first a run the machine's memory cannot hold.
+ */
+template <class Env, class Use>
+int with_run_algorithm(const Config& cfg, Env env, const run::ArchiveShape& shape, Use&& use) {
   const std::size_t dims = env.feature_size();
-  const auto shape = run::parse_archive(cfg.archive, dims);
   miqd::algorithm::LoopParams params;
   params.batch_size = cfg.batch;
   params.init_teams = cfg.init_teams;
@@ -344,22 +290,20 @@ int run_task(const Config& cfg, Env env, const std::vector<std::string>& axis_na
 
   g_doing = "building the archive (--archive) and the algorithm (--batch, --threads)";
   return run::with_archive(shape, dims, cfg.seed, [&](auto archive, const std::vector<int>& bins) {
-    return run::with_algorithm(cfg.algo, params, std::move(env), std::move(archive),
-                               cfg.params.emitters,
-                               [&](auto& algo) { return drive(algo, cfg, bins, axis_names, resume_with); });
+    return run::with_algorithm(cfg.algo, params, std::move(env), std::move(archive), cfg.params.emitters,
+                               [&](auto& algo) { return use(algo, bins); });
   }, stderr);
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  try {
-    bool list = false, help = false, force = false;
-    const Config cfg = parse(argc, argv, list, help, force);
-    if (help) { print_help(); return 0; }
-    if (list) {
-      std::printf("tasks: %s\nalgorithms: %s\n", joined(task_list()).c_str(), joined(kAlgorithms).c_str());
-      return 0;
+/// Trains the run `cfg` describes; `program` is argv[0], for the command that resumes.
+int train(Config cfg, bool out_given, bool force, const std::string& program) {
+  g_doing = "building the task (--task)";
+  return run::with_task(cfg.task, cfg.episode_length, [&](auto env, const std::vector<std::string>& axis_names) {
+    // A bad --archive is refused before a folder is made for the run.
+    const auto shape = run::parse_archive(cfg.archive, env.feature_size());
+    if (!out_given) {
+      cfg.out = run::claim_run_folder(cfg);
+      std::fprintf(stderr, "miqd-run: writing the run to %s\n", cfg.out.c_str());
     }
     // Before any work: the folder exists, is writable, is ours alone until we exit, and
     // holds nothing a fresh start would overwrite.
@@ -367,23 +311,61 @@ int main(int argc, char** argv) {
                                             : force    ? run::FolderMode::force
                                                        : run::FolderMode::fresh);
     install_stop_handlers();
-    const std::string resume_with = resume_command(argc, argv);
-    if (cfg.task == kCheapTask) {
-      miqd::env::CoopPointParams p;
-      p.episode_length = cfg.episode_length;
-      return run_task(cfg, miqd::env::CoopPoint(p), {"mean x0", "mean x1"}, resume_with);
+    const std::string resume_with = resume_command(program, cfg.out);
+    return with_run_algorithm(cfg, std::move(env), shape, [&](auto& algo, const std::vector<int>& bins) {
+      return drive(algo, cfg, bins, axis_names, resume_with);
+    });
+  });
+}
+
+/// `miqd-run evaluate`: replays one elite of the run folder `request.out` as CSV on stdout.
+int evaluate(const run::EvaluateRequest& request) {
+  const fs::path out = request.out;
+  const std::string where = "evaluate: --out '" + out.string() + "'";
+  std::error_code ec;
+  if (!fs::is_directory(out, ec)) throw UsageError(where + ": no such folder");
+  if (!run::exists_at(out / "config.json")) throw UsageError(where + " holds no config.json (not a run folder)");
+  if (!run::exists_at(out / "checkpoint.bin") && !run::exists_at(out / "checkpoint.bin.prev"))
+    throw UsageError(where + " holds no checkpoint yet (checkpoint.bin is written once the random teams are evaluated)");
+  Config cfg;
+  run::load_file(cfg, (out / "config.json").string());
+  cfg.threads = 1;  // the replay itself is one episode at a time
+  g_doing = "building the task of the run";
+  return run::with_task(cfg.task, cfg.episode_length, [&](auto env, const std::vector<std::string>&) {
+    using Env = decltype(env);
+    const auto shape = run::parse_archive(cfg.archive, env.feature_size());
+    run::Elite elite;
+    with_run_algorithm(cfg, env, shape, [&](auto& algo, const std::vector<int>&) {
+      const auto loaded = load_checkpoint(algo, cfg, out, "evaluate");
+      elite = run::copy_elite(algo, run::pick_cell(algo.archive(), request.cell), loaded.origins);
+      return 0;
+    });
+    g_doing = "replaying the elite";
+    run::ReplayStream stream = request.seed ? run::ReplayStream{miqd::Rng(*request.seed), {}, {}}
+                                            : run::find_run_stream(env, elite);
+    const std::size_t length = request.episode_length.value_or(cfg.episode_length);
+    Env replay_env = length == cfg.episode_length ? env : run::make_env(std::type_identity<Env>{}, cfg.task, length);
+    if (stream.iteration)
+      std::fprintf(stderr, "miqd-run: cell %zu's elite was evaluated in iteration %llu as offspring %llu; replaying it\n",
+                   elite.cell, static_cast<unsigned long long>(*stream.iteration),
+                   static_cast<unsigned long long>(*stream.batch_index));
+    run::print_replay(std::move(replay_env), elite, stream, length, stdout);
+    return 0;
+  });
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    const run::CommandLine cl = run::parse_command_line(argc, argv, run::task_names());
+    switch (cl.command) {
+      case run::CommandLine::Command::done: return 0;
+      case run::CommandLine::Command::list: run::print_list(stdout); return 0;
+      case run::CommandLine::Command::evaluate: return evaluate(cl.evaluate);
+      case run::CommandLine::Command::train: break;
     }
-#ifdef MIQD_HAS_MUJOCO
-    g_doing = "building the task (--task)";
-    miqd::env::mujoco::TaskOptions options;
-    options.episode_length = cfg.episode_length;
-    auto env = miqd::env::mujoco::make_task(cfg.task, options);
-    std::vector<std::string> feet;
-    for (std::size_t k = 0; k < env.feature_size(); ++k) feet.push_back("foot " + std::to_string(k) + " contact");
-    return run_task(cfg, std::move(env), feet, resume_with);
-#else
-    throw UsageError("this build has no MuJoCo; only --task coop-point is available");
-#endif
+    return train(cl.config, cl.out_given, cl.force, argv[0]);
   } catch (const run::FolderError& e) {
     std::fprintf(stderr, "miqd-run: %s\n", e.what());
     return 1;

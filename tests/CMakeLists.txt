@@ -141,6 +141,13 @@ if(MIQD_BUILD_EXAMPLES)
       COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/consumer/miqd_run_faults.sh ${group}
         $<TARGET_FILE:miqd-run> ${CMAKE_CURRENT_BINARY_DIR}/miqd_run_${group})
   endforeach()
+  # The command line (examples/run/cli.hpp): --help, --version, the nearest flag, --list;
+  # --resume from the folder's config.json, the default folder; miqd-run evaluate.
+  foreach(group help resume evaluate)
+    add_test(NAME miqd_run_cli_${group}
+      COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/consumer/miqd_run_cli.sh ${group}
+        $<TARGET_FILE:miqd-run> ${CMAKE_CURRENT_BINARY_DIR}/miqd_run_cli_${group})
+  endforeach()
 endif()
 
 # The archive files read by numpy (docs/pages/formats.md): the page's example computes the

@@ -23,13 +23,33 @@
 
 namespace run {
 
+/// An algorithm miqd-run offers: its --algo name and one line of description.
+struct AlgorithmInfo {
+  std::string name;         ///< the --algo value
+  std::string description;  ///< what it is, in one line (shown by --list)
+};
+
+/// The algorithms miqd-run accepts, in the order --list shows them.
+inline const std::vector<AlgorithmInfo>& algorithms() {
+  static const std::vector<AlgorithmInfo> all = {
+      {"map-elites", "MAP-Elites for teams: team crossover then Iso+LineDD mutation, no critic"},
+      {"pga-me", "PGA-MAP-Elites: half genetic, half policy-gradient offspring from a MATD3 critic Q(s,u)"},
+      {"qd-pg", "QD-PG: reward and novelty policy gradients (two MATD3 critics) plus genetic offspring"},
+      {"dcg-me", "DCG-MAP-Elites: a descriptor-conditioned critic Q(s,u|d') and its conditioned actor"},
+      {"miqd", "MIQD: fragment descriptors, a critic Q(s,u,fd), a MINE mutual-information reward, team CEM"},
+      {"miqd-episode-descriptor", "MIQD with full-episode descriptors instead of fragments (paper Figure 3)"},
+      {"miqd-no-mi", "MIQD without the mutual-information reward (paper Figure 5)"},
+      {"miqd-random-policies", "MIQD with N-hat random archive teams in the target values, eq. 12 (paper Figure 6)"}};
+  return all;
+}
+
 /// The algorithm names miqd-run accepts, in the order --list shows them.
 inline const std::vector<std::string>& algorithm_names() {
-  static const std::vector<std::string> names = {
-      "map-elites", "pga-me", "qd-pg", "dcg-me", "miqd",
-      "miqd-episode-descriptor",  // paper Figure 3: full-episode descriptors, no fragments
-      "miqd-no-mi",               // paper Figure 5: no behavioural (MI) reward
-      "miqd-random-policies"};    // paper Figure 6: N-hat random teams in the target (eq. 12)
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> n;
+    for (const auto& a : algorithms()) n.push_back(a.name);
+    return n;
+  }();
   return names;
 }
 

@@ -28,6 +28,12 @@
 
 namespace run {
 
+/// The machine's hardware threads (at least 1): the default of --threads. Results do not
+/// depend on the number of threads, only the time does.
+inline std::size_t hardware_threads() {
+  return std::max<std::size_t>(std::thread::hardware_concurrency(), 1);
+}
+
 /// Everything miqd-run needs, as resolved from defaults, the config file and the flags.
 struct Config {
   std::string task = "halfcheetah-2x3";
@@ -37,8 +43,10 @@ struct Config {
   std::size_t batch = 8;
   std::size_t init_teams = 64;
   std::size_t episode_length = 250;
-  std::size_t threads = 2;
+  std::size_t threads = hardware_threads();
   std::string archive = "auto";
+  /// miqd-run never uses this default: when neither --out nor the config file names a
+  /// folder it takes a new one, runs/<algo>-<task>-<YYYYmmdd-HHMMSS> (run/cli.hpp).
   std::string out = "runs/latest";
   std::size_t checkpoint_every = 20;
   bool resume = false;
@@ -64,12 +72,14 @@ inline const std::vector<std::pair<std::string, std::string>>& keys() {
       {"batch", "offspring evaluated per iteration"},
       {"init-teams", "random teams evaluated to initialise the archive"},
       {"episode-length", "control steps per episode"},
-      {"threads", "worker threads for evaluation and policy-gradient variation (at most 4 per\n"
-                  "                       hardware thread: " + std::to_string(max_threads()) + " here)"},
-      {"archive", "archive shape: grid:AxB[x...], grid:N (N per dimension), cvt:N, or auto: a grid of\n"
-                  "                       about 1024 cells for the task's descriptor (32x32 in 2-D, 6x6x6x6 in 4-D)"},
-      {"out", "output folder"},
-      {"checkpoint-every", "iterations between checkpoints (0: only after initialisation and at the end)"},
+      {"threads", "worker threads for evaluation and policy-gradient variation (at most\n"
+                  "4 per hardware thread: " + std::to_string(max_threads()) + " here); results do not depend on it"},
+      {"archive", "archive shape: grid:AxB[x...], grid:N (N per dimension), cvt:N, or\n"
+                  "auto: a grid of about 1024 cells for the task's descriptor (32x32 in\n"
+                  "2-D, 6x6x6x6 in 4-D; --list shows each task's)"},
+      {"out", "output folder (a new one under runs/ unless given)"},
+      {"checkpoint-every", "iterations between checkpoints (0: only after initialisation and\n"
+                           "at the end)"},
   };
   return k;
 }
@@ -114,6 +124,22 @@ inline void set(Config& c, const std::string& key, const std::string& v, std::st
     throw UsageError((what == "--" + key ? "unknown flag '" + what + "'" : what + ": unknown key '" + key + "'") +
                      "; accepted:" + accepted);
   }
+}
+
+/// The text value of one key, as set() reads it (the inverse of set()).
+inline std::string get(const Config& c, const std::string& key) {
+  if (key == "task") return c.task;
+  if (key == "algo") return c.algo;
+  if (key == "seed") return std::to_string(c.seed);
+  if (key == "iterations") return std::to_string(c.iterations);
+  if (key == "batch") return std::to_string(c.batch);
+  if (key == "init-teams") return std::to_string(c.init_teams);
+  if (key == "episode-length") return std::to_string(c.episode_length);
+  if (key == "threads") return std::to_string(c.threads);
+  if (key == "archive") return c.archive;
+  if (key == "out") return c.out;
+  if (key == "checkpoint-every") return std::to_string(c.checkpoint_every);
+  throw std::invalid_argument("run::get: unknown key '" + key + "'");
 }
 
 /// Reads a JSON object of the same keys (values as strings or unsigned integers; "resume"

@@ -1,0 +1,160 @@
+#!/usr/bin/env bash
+# miqd-run's command line (examples/run/cli.hpp), one group per ctest test:
+#   help      --help wins over every other flag and shows each flag's default and value;
+#             --version; an unknown flag is refused with the nearest accepted one; --list
+#             shows the tasks' sizes and the algorithms
+#   resume    --resume with only --out continues a finished run from its config.json; a
+#             contradicting flag is named; a run without --out gets a new timestamped folder
+#   evaluate  evaluate --best replays the fittest elite and gives back its fitness exactly;
+#             its errors name what is wrong
+# usage: miqd_run_cli.sh GROUP MIQD_RUN WORK_DIR
+set -uo pipefail
+group=$1 work=$3
+run=$(cd "$(dirname "$2")" && pwd)/$(basename "$2")  # the resume group runs it from another folder
+rm -rf "$work" && mkdir -p "$work" || exit 1
+common=(--task coop-point --algo map-elites --seed 1 --batch 8 --init-teams 16 --episode-length 30
+        --archive grid:8x8 --threads 1)
+failures=0
+
+fail() { echo "FAIL: $*" >&2; failures=$((failures + 1)); }
+# expect NAME RC PATTERN -- ARGS...: miqd-run must exit with RC and print PATTERN (stdout
+# and stderr together).
+expect() {
+  local name=$1 want=$2 pattern=$3
+  shift 4
+  local text rc
+  text=$(timeout 60 "$run" "$@" 2>&1)
+  rc=$?
+  [[ $rc == "$want" ]] || fail "$name: exit code $rc, wanted $want: $text"
+  grep -qF -- "$pattern" <<<"$text" || fail "$name: output lacks '$pattern': $text"
+}
+# The value of COLUMN in the last row of a CSV file.
+last_value() { python3 -c 'import csv, sys; print(list(csv.DictReader(open(sys.argv[1])))[-1][sys.argv[2]])' "$@"; }
+
+case $group in
+help)
+  help=$("$run" --help) || fail "--help exited non-zero"
+  for flag in task algo seed iterations batch init-teams episode-length threads archive out checkpoint-every \
+              config resume force list version; do
+    grep -q -- "--$flag\b" <<<"$help" || fail "--help does not list --$flag"
+  done
+  grep -q -- "--seed N .*\[default: 0\]" <<<"$help" || fail "--help lacks --seed's placeholder and default"
+  grep -q -- "\[default: map-elites\]" <<<"$help" || fail "--help lacks --algo's default"
+  grep -q -- "\[default: $(nproc), the hardware threads\]" <<<"$help" || fail "--threads' default is not the hardware threads"
+  grep -q -- "runs/<algo>-<task>-<YYYYmmdd-HHMMSS>" <<<"$help" || fail "--help lacks the default output folder"
+  # --help wins, whatever comes with it or after it.
+  for args in "--help --bogus" "--seed x --help" "--help --seed" "-h --iteration 3" "--iterations 3 --help --force --resume"; do
+    # shellcheck disable=SC2086
+    out=$("$run" $args 2>&1)
+    rc=$?
+    [[ $rc == 0 && $out == "$help" ]] || fail "'$args' did not print the help (exit $rc): $out"
+  done
+  "$run" evaluate --help | grep -q -- "--best" || fail "evaluate --help does not list --best"
+  version=$(sed -n 's/.*MIQD_VERSION_STRING "\(.*\)"/\1/p' "$(dirname "$0")/../../include/miqd/version.hpp")
+  expect "--version" 0 "miqd $version" -- --version
+  expect "unknown flag" 2 "did you mean --iterations?" -- --iteration 3
+  expect "unknown flag, = form" 2 "did you mean --episode-length?" -- --episode-lenght=3
+  expect "single dash" 2 "did you mean --seed?" -- -seed 3
+  expect "unknown evaluate flag" 2 "did you mean --best?" -- evaluate --out "$work" --bset
+  expect "stray word" 2 "unexpected argument 'evalute'" -- evalute
+  expect "no value" 2 "--seed" -- --seed
+  # --list: the sizes come from the environments themselves.
+  list=$("$run" --list) || fail "--list exited non-zero"
+  if grep -q "^ *halfcheetah" <<<"$list"; then
+    grep -Eq '^ *halfcheetah-2x3 +2 +11 11 +3 3 +2 +grid:32x32 ' <<<"$list" ||
+      fail "--list lacks halfcheetah-2x3's sizes: $list"
+    grep -Eq '^ *ant-4x2 +4 +39 39 39 39 +2 2 2 2 +4 +grid:6x6x6x6 ' <<<"$list" || fail "--list lacks ant-4x2's sizes: $list"
+  else
+    echo "skipped: the MaMuJoCo rows of --list (this miqd-run has no MuJoCo)"
+  fi
+  grep -Eq '^ *coop-point +2 ' <<<"$list" || fail "--list lacks coop-point"
+  grep -q "miqd-no-mi .*mutual-information" <<<"$list" || fail "--list lacks the algorithms' descriptions: $list"
+  ;;
+
+resume)
+  "$run" "${common[@]}" --iterations 3 --checkpoint-every 1 --out "$work/r" >/dev/null 2>&1 || fail "first run failed"
+  # Only --out (and the new total): every other setting comes from the folder's config.json.
+  "$run" --out "$work/r" --resume --iterations 5 >/dev/null 2>"$work/resume.err" || fail "resume failed: $(cat "$work/resume.err")"
+  [[ $(cut -d, -f1 "$work/r/metrics.csv" | tail -n +2 | tr '\n' ' ') == "0 1 2 3 4 5 " ]] ||
+    fail "metrics.csv after the resume: $(cat "$work/r/metrics.csv")"
+  grep -q '"iterations": 5' "$work/r/config.json" || fail "config.json does not say the run's new length"
+  # The same as a run of 5 iterations at once (all columns but the seconds).
+  "$run" "${common[@]}" --iterations 5 --out "$work/whole" >/dev/null 2>&1 || fail "reference run failed"
+  [[ $(sed 's/,[^,]*$//' "$work/r/metrics.csv") == "$(sed 's/,[^,]*$//' "$work/whole/metrics.csv")" ]] ||
+    fail "the resumed run differs from the uninterrupted one"
+  # Flags that agree, and those that may differ, are accepted; one that contradicts is named.
+  "$run" "${common[@]}" --threads 2 --checkpoint-every 2 --iterations 6 --out "$work/r" --resume >/dev/null 2>&1 ||
+    fail "resume with agreeing flags failed"
+  expect "contradicting --seed" 2 "--resume: --seed 3 contradicts config.json's seed 1" -- --out "$work/r" --resume --seed 3
+  expect "contradicting --algo" 2 "--algo pga-me contradicts config.json's algo map-elites" -- \
+    --out "$work/r" --resume --algo pga-me
+  expect "--resume without --out" 2 "--resume needs --out" -- --resume
+  # A run without --out: a new folder runs/<algo>-<task>-<date>-<time>, never an earlier one's.
+  mkdir -p "$work/cwd"
+  for k in 1 2; do
+    (cd "$work/cwd" && "$run" "${common[@]}" --iterations 1 >/dev/null 2>&1) || fail "run $k without --out failed"
+  done
+  mapfile -t made < <(cd "$work/cwd" && ls -d runs/*)
+  [[ ${#made[@]} == 2 ]] || fail "two runs without --out made ${#made[@]} folders: ${made[*]}"
+  for d in "${made[@]}"; do
+    [[ $d =~ ^runs/map-elites-coop-point-[0-9]{8}-[0-9]{6}(-[0-9]+)?$ ]] || fail "folder name '$d'"
+    [[ -s $work/cwd/$d/metrics.csv ]] || fail "$d holds no metrics.csv"
+  done
+  ;;
+
+evaluate)
+  "$run" "${common[@]}" --iterations 4 --checkpoint-every 2 --out "$work/e" >/dev/null 2>&1 || fail "run failed"
+  # A second session, so that the elites' origins survive a resume.
+  "$run" --out "$work/e" --resume --iterations 6 >/dev/null 2>&1 || fail "resume failed"
+  "$run" evaluate --out "$work/e" --best >"$work/best.csv" 2>"$work/best.err" || fail "evaluate --best: $(cat "$work/best.err")"
+  # The step table: a header and one row per step of the run's episode length.
+  [[ $(head -1 "$work/best.csv") == "step,reward,feature_0,feature_1" ]] || fail "step header: $(head -1 "$work/best.csv")"
+  [[ $(sed -n '31p' "$work/best.csv") == 30,* && -z $(sed -n '32p' "$work/best.csv") ]] ||
+    fail "the step table is not 30 rows then a blank line"
+  tail -2 "$work/best.csv" >"$work/summary.csv"
+  got=$(last_value "$work/summary.csv" return)
+  stored=$(last_value "$work/summary.csv" archive_fitness)
+  max=$(last_value "$work/e/metrics.csv" max_fitness)
+  python3 -c 'import sys; a, b, c = map(float, sys.argv[1:]); sys.exit(not (a == b and abs(a - c) <= 1e-9 * max(1, abs(c))))' \
+    "$got" "$stored" "$max" || fail "evaluate --best: return $got, archive fitness $stored, metrics.csv max fitness $max"
+  # The rewards of the step table add up to the return.
+  python3 -c 'import csv, sys
+rows = list(csv.reader(open(sys.argv[1])))[1:31]
+sys.exit(abs(sum(float(r[1]) for r in rows) - float(sys.argv[2])) > 1e-5)' "$work/best.csv" "$got" ||
+    fail "the rewards do not add up to the return"
+  # Every elite gives back its own fitness (its cell from the archive files).
+  cells=$(python3 -c 'import json, sys; print(json.load(open(sys.argv[1]))["occupied"])' "$work/e/archive/archive.json")
+  [[ $cells -gt 1 ]] || fail "the archive holds $cells elites"
+  cell=$(sed -n '$p' "$work/summary.csv" | cut -d, -f1)
+  "$run" evaluate --out "$work/e" --cell "$cell" | tail -2 >"$work/cell.csv" || fail "evaluate --cell $cell failed"
+  cmp -s "$work/cell.csv" "$work/summary.csv" || fail "--cell $cell differs from --best"
+  # Another episode length or seed replays the team, with another return.
+  "$run" evaluate --out "$work/e" --best --episode-length 10 >"$work/short.csv" 2>/dev/null || fail "--episode-length 10 failed"
+  [[ $(sed -n '11p' "$work/short.csv") == 10,* && -z $(sed -n '12p' "$work/short.csv") ]] || fail "--episode-length 10: not 10 rows"
+  "$run" evaluate --out "$work/e" --seed 12345 >/dev/null 2>&1 || fail "--seed failed"
+  # Errors name what is wrong.
+  expect "no folder" 2 "no such folder" -- evaluate --out "$work/none"
+  mkdir -p "$work/empty"
+  expect "no run" 2 "holds no config.json" -- evaluate --out "$work/empty"
+  cp "$work/e/config.json" "$work/empty/"
+  expect "no checkpoint" 2 "holds no checkpoint" -- evaluate --out "$work/empty"
+  expect "cell out of range" 2 "--cell 64 is out of range: the archive has 64 cells" -- evaluate --out "$work/e" --cell 64
+  # The first empty cell: the first one evaluate refuses.
+  empty_cell=none
+  for c in $(seq 0 63); do
+    if ! "$run" evaluate --out "$work/e" --cell "$c" >/dev/null 2>"$work/cell.err"; then empty_cell=$c; break; fi
+  done
+  grep -q "cell $empty_cell is empty" "$work/cell.err" || fail "an empty cell is not named: $(cat "$work/cell.err")"
+  expect "--cell and --best" 2 "--best" -- evaluate --out "$work/e" --cell 1 --best
+  expect "evaluate without --out" 2 "--out DIR is required" -- evaluate
+  expect "training flag" 2 "--task is a training flag" -- evaluate --out "$work/e" --task coop-point
+  ;;
+
+*) echo "unknown group '$group'" >&2; exit 2 ;;
+esac
+
+if ((failures)); then
+  echo "$group: $failures failure(s)" >&2
+  exit 1
+fi
+echo "$group: all checks passed"
