@@ -234,6 +234,7 @@ int drive(Algo& algo, const Config& cfg, const std::vector<int>& /*picture_bins*
   g_doing = "running iterations (--batch teams each, on --threads workers)";
   while (algo.iteration() < cfg.iterations && g_stop_signal == 0) {
     rows.push_back(run::to_row(algo.step(), elapsed()));
+    run::add_learning(rows.back(), algo);
     origins.observe(algo.archive(), algo.iteration());
     metrics.append(rows.back());
     progress.update(algo.iteration() - first, fields());

@@ -9,6 +9,7 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -26,9 +27,14 @@ inline void write_text_atomic(const std::filesystem::path& path, const std::stri
                                                                    text.size()));
 }
 
-/// What one emitter's offspring did in one iteration (metrics.csv's per-emitter columns).
+/// What one emitter's offspring did in one iteration (metrics.csv's per-emitter columns),
+/// and how its learning went: the mean TD loss of its critic over the iteration's critic
+/// steps (gradient emitters) and its intrinsic estimate (MIQD: MINE's mean estimate of
+/// I(s, u; fd) in nats over the same steps), NaN where the emitter has none.
 struct EmitterRow {
   std::uint64_t offspring = 0, added = 0, improved = 0;
+  double critic_loss = std::numeric_limits<double>::quiet_NaN();
+  double intrinsic = std::numeric_limits<double>::quiet_NaN();
 };
 
 /// One metrics.csv row.
@@ -49,9 +55,33 @@ Row to_row(const Stats& s, double seconds) {
   return r;
 }
 
+/// Records each emitter's learning diagnostics of the iteration just run into `row` (see
+/// EmitterRow): a PG or DCG-ME emitter's last_stats().critic_loss, MIQD's
+/// last_critic_loss() and last_mutual_information().
+template <class Algo>
+void add_learning(Row& row, Algo& algo) {
+  std::size_t k = 0;
+  std::apply(
+      [&](const auto&... e) {
+        (
+            [&] {
+              if (k < row.emitters.size()) {
+                auto& out = row.emitters[k];
+                if constexpr (requires { e.last_stats().critic_loss; }) out.critic_loss = e.last_stats().critic_loss;
+                if constexpr (requires { e.last_critic_loss(); }) out.critic_loss = e.last_critic_loss();
+                if constexpr (requires { e.last_mutual_information(); }) out.intrinsic = e.last_mutual_information();
+              }
+              ++k;
+            }(),
+            ...);
+      },
+      algo.emitters());
+}
+
 /// The rows as the checkpoint's "metrics" section: the nine scalars of every row, then the
-/// per-emitter counts of every row. Checkpoints written before the per-emitter counts
-/// existed end after the scalars, and still load (with no per-emitter counts).
+/// per-emitter counts of every row, then the per-emitter learning diagnostics of every row.
+/// Checkpoints written before the per-emitter counts or diagnostics existed end earlier,
+/// and still load (with none).
 inline void put_rows(miqd::io::BinaryWriter& w, const std::vector<Row>& rows) {
   w.put<std::uint64_t>(rows.size());
   for (const auto& r : rows) {
@@ -62,6 +92,8 @@ inline void put_rows(miqd::io::BinaryWriter& w, const std::vector<Row>& rows) {
     w.put<std::uint64_t>(r.emitters.size());
     for (const auto& e : r.emitters) { w.put(e.offspring); w.put(e.added); w.put(e.improved); }
   }
+  for (const auto& r : rows)
+    for (const auto& e : r.emitters) { w.put(e.critic_loss); w.put(e.intrinsic); }
 }
 
 inline std::vector<Row> get_rows(miqd::io::BinaryReader& r) {
@@ -83,6 +115,9 @@ inline std::vector<Row> get_rows(miqd::io::BinaryReader& r) {
       e.offspring = r.get<std::uint64_t>(); e.added = r.get<std::uint64_t>(); e.improved = r.get<std::uint64_t>();
     }
   }
+  if (r.at_end()) return rows;
+  for (auto& x : rows)
+    for (auto& e : x.emitters) { e.critic_loss = r.get<double>(); e.intrinsic = r.get<double>(); }
   return rows;
 }
 
@@ -90,7 +125,9 @@ inline std::vector<Row> get_rows(miqd::io::BinaryReader& r) {
  * metrics.csv through the library's CsvWriter: one row per iteration, flushed as soon as
  * the iteration ends. Columns: iteration, evaluations, qd_score, coverage, max_fitness,
  * added, improved, invalid, then per emitter k (in the algorithm's bundle order)
- * emitterK_offspring, emitterK_added, emitterK_improved, and last the wall-clock seconds
+ * emitterK_offspring, emitterK_added, emitterK_improved, emitterK_critic_loss,
+ * emitterK_intrinsic (EmitterRow; empty-as-NaN fields where the emitter has no critic or
+ * intrinsic estimate), and last the wall-clock seconds
  * (last so that tools comparing runs can drop it). rewrite() replaces the file atomically
  * with the given history (a fresh start, or a resume from the checkpoint's history, which
  * drops rows logged after that checkpoint); append() adds one row.
@@ -100,7 +137,7 @@ class MetricsCsv {
   MetricsCsv(std::filesystem::path path, std::size_t emitters) : path_(std::move(path)) {
     columns_ = {"iteration", "evaluations", "qd_score", "coverage", "max_fitness", "added", "improved", "invalid"};
     for (std::size_t k = 0; k < emitters; ++k)
-      for (const char* what : {"offspring", "added", "improved"})
+      for (const char* what : {"offspring", "added", "improved", "critic_loss", "intrinsic"})
         columns_.push_back("emitter" + std::to_string(k) + "_" + what);
     columns_.push_back("seconds");
   }
@@ -124,10 +161,10 @@ class MetricsCsv {
     std::vector<double> v = {d(r.iteration), d(r.evaluations), r.qd_score, r.coverage, r.max_fitness,
                              d(r.added), d(r.improved), d(r.invalid)};
     // The initialisation's random teams belong to no emitter: its per-emitter fields are 0.
-    const std::size_t emitters = (columns_.size() - 9) / 3;
+    const std::size_t emitters = (columns_.size() - 9) / 5;
     for (std::size_t k = 0; k < emitters; ++k) {
       const EmitterRow e = k < r.emitters.size() ? r.emitters[k] : EmitterRow{};
-      v.insert(v.end(), {d(e.offspring), d(e.added), d(e.improved)});
+      v.insert(v.end(), {d(e.offspring), d(e.added), d(e.improved), e.critic_loss, e.intrinsic});
     }
     v.push_back(std::round(r.seconds * 1000.0) / 1000.0);  // milliseconds are plenty
     return v;
