@@ -572,7 +572,49 @@ def write_figures(study, plan, results):
         picture = archives_figure(miqd_plot, np, task, algos)
         if picture is not None:
             written.append(save(miqd_plot, picture, os.path.join(study, f"archives-{task}.png")))
+
+        picture = mine_figure(plt, np, task, algos)
+        if picture is not None:
+            written.append(save(miqd_plot, picture, os.path.join(study, f"mine-{task}.png")))
     return written
+
+
+def learning_key(rs, suffix):
+    """The metrics.csv column `emitterK_<suffix>` that holds finite values in the runs
+    `rs` (the gradient emitter's), or None (e.g. a miqd-run without these columns)."""
+    for key in rs[0]["rows"][-1]:
+        if key.startswith("emitter") and key.endswith("_" + suffix):
+            if any(math.isfinite(row.get(key, math.nan)) for r in rs for row in r["rows"][1:]):
+                return key
+    return None
+
+
+def mine_figure(plt, np, task, algos):
+    """The paper's claim that fragments lower the discriminator's loss: MINE's loss (minus
+    its estimate of I(s, u; fd)) and the critic's TD loss against iterations, MIQD (fragment
+    descriptors) against its full-episode ablation; None without both or their columns."""
+    pair = [a for a in ("miqd", "miqd-episode-descriptor") if a in algos]
+    if len(pair) < 2:
+        return None
+    keys = {a: (learning_key(algos[a], "intrinsic"), learning_key(algos[a], "critic_loss")) for a in pair}
+    if any(k is None for ks in keys.values() for k in ks):
+        return None
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
+    for a, color in zip(pair, ("C0", "C3")):
+        mi_key, loss_key = keys[a]
+        rs = [{"rows": [dict(row, mine_loss=-row[mi_key]) for row in r["rows"][1:]]} for r in algos[a]]
+        draw_band(np, axes[0], rs, "mine_loss", a, color=color)
+        rs = [{"rows": r["rows"][1:]} for r in algos[a]]
+        draw_band(np, axes[1], rs, loss_key, a, color=color)
+    for ax, title in zip(axes, ("MINE loss (minus the estimate of I, nats)", "critic TD loss")):
+        ax.set_title(title)
+        ax.set_xlabel("iteration")
+        ax.grid(alpha=0.3)
+    axes[1].set_yscale("log")
+    axes[0].legend(fontsize=8)
+    fig.suptitle(f"{task}: fragments against full-episode descriptors")
+    fig.tight_layout()
+    return fig
 
 
 def draw_band(np, ax, rs, key, label, **style):

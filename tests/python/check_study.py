@@ -75,7 +75,7 @@ for run in rows:
     assert (study / "runs" / run[0] / run[1] / f"seed-{run[2]}" / "config.json").exists(), run
 if figures:
     for task in TASKS:
-        for kind in ("curves", "ablations", "archives"):
+        for kind in ("curves", "ablations", "archives", "mine"):
             is_png(study / f"{kind}-{task}.png")
 
 # As if killed right after initialisation: the marker gone, the checkpoint of iteration 0
