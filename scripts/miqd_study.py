@@ -531,11 +531,35 @@ def write_summary(study, plan, results):
                     cells.append(fmt_ms(*mean_sd([v[key] for v in vals if v is not None])))
                 lines.append(f"| {a} | " + " | ".join(cells) + " |")
             lines.append("")
+        lines += emitter_table(task, algos)
     pending = [r for r in plan["runs"] if not any(x["run"]["folder"] == r["folder"] and x["complete"] for x in results)]
     if pending:
         lines += ["## Not complete", "", "Left out above (missing, failed or still running): "
                   + ", ".join(f"`{r['folder']}`" for r in pending) + ".", ""]
     write_atomic(os.path.join(study, "summary.md"), "\n".join(lines))
+
+
+def emitter_table(task, algos):
+    """How often each emitter's offspring entered the archive: per algorithm and emitter K
+    (metrics.csv's emitterK_* columns, bundle order), the offspring over the whole run and
+    the percentage that filled a new cell or improved one, mean ± sd over seeds."""
+    lines = [f"Offspring per emitter ({task}; emitters in the algorithm's bundle order, see "
+             "docs/pages/algorithms.md): total over the run, and the share that was added to an "
+             "empty cell or improved an elite:", "",
+             "| algorithm | emitter | offspring | added % | improved % |", "|---|---|---|---|---|"]
+    for a in ordered_algos(algos):
+        rs = algos[a]
+        k = 0
+        while f"emitter{k}_offspring" in rs[0]["rows"][-1]:
+            def total(r, what):
+                return sum(row.get(f"emitter{k}_{what}", 0.0) for row in r["rows"][1:])
+            offspring = [total(r, "offspring") for r in rs]
+            added = [100.0 * total(r, "added") / o if o else math.nan for r, o in zip(rs, offspring)]
+            improved = [100.0 * total(r, "improved") / o if o else math.nan for r, o in zip(rs, offspring)]
+            lines.append(f"| {a} | {k} | {int(statistics.fmean(offspring))} | {fmt_ms(*mean_sd(added))} | "
+                         f"{fmt_ms(*mean_sd(improved))} |")
+            k += 1
+    return lines + [""]
 
 
 def write_figures(study, plan, results):

@@ -68,7 +68,7 @@ for (task, algo, seed), r in rows.items():
     for k in ("qd_score", "coverage", "max_fitness", "wall_seconds"):
         assert math.isfinite(float(r[k])), (k, r)
 summary = (study / "summary.md").read_text()
-for name in list(TASKS) + ALGORITHMS + ["rank", "75%"]:
+for name in list(TASKS) + ALGORITHMS + ["rank", "75%", "Offspring per emitter", "| miqd | 2 |"]:
     assert name in summary, f"summary.md does not mention {name}"
 assert (study / "study.json").stat().st_size > 0
 for run in rows:
