@@ -5,11 +5,11 @@
 // to an alias that the page does not follow fails here.
 #include <doctest/doctest.h>
 
+#include <cctype>
 #include <cmath>
 #include <cstddef>
 #include <fstream>
 #include <iterator>
-#include <regex>
 #include <sstream>
 #include <string>
 #include <tuple>
@@ -84,19 +84,25 @@ std::vector<std::string> row(const std::string& text, const std::string& header,
 }
 
 /// Every "`Name` (share" of an emitters cell, in order; the share is "all", "p/q" or a
-/// decimal.
+/// decimal. (Parsed by hand: GCC 12 warns inside std::regex under the sanitizers.)
 std::vector<std::pair<std::string, double>> listed_emitters(const std::string& cell) {
-  static const std::regex entry(R"(`([A-Za-z_:]+(<[^`]*>)?)` \((all|[0-9]+/[0-9]+|[0-9.]+))");
   std::vector<std::pair<std::string, double>> out;
-  for (auto it = std::sregex_iterator(cell.begin(), cell.end(), entry); it != std::sregex_iterator(); ++it) {
-    const std::string share = (*it)[3];
+  for (std::size_t pos = cell.find('`'); pos != std::string::npos; pos = cell.find('`', pos)) {
+    const std::size_t end = cell.find('`', pos + 1);
+    if (end == std::string::npos) break;
+    const std::string name = cell.substr(pos + 1, end - pos - 1);
+    pos = end + 1;
+    if (name.empty() || !std::isalpha(static_cast<unsigned char>(name[0])) || cell.compare(pos, 2, " (") != 0) continue;
+    const std::size_t first = pos + 2;
+    const std::string share = cell.substr(first, cell.find_first_not_of("0123456789./al", first) - first);
     double value = 1.0;
     if (const auto slash = share.find('/'); slash != std::string::npos) {
       value = std::stod(share.substr(0, slash)) / std::stod(share.substr(slash + 1));
     } else if (share != "all") {
+      if (share.empty() || !std::isdigit(static_cast<unsigned char>(share[0]))) continue;
       value = std::stod(share);
     }
-    out.emplace_back((*it)[1], value);
+    out.emplace_back(name, value);
   }
   return out;
 }
