@@ -34,13 +34,6 @@ std::vector<env::EpisodeResult> evaluate_by_hand(const Algo& algo, const algorit
   return results;
 }
 
-template <class Algo>
-std::string state_of(const Algo& algo) {
-  std::ostringstream os;
-  algo.save(os);
-  return os.str();
-}
-
 template <class Make>
 void check_ask_tell_equals_step(Make make) {
   auto by_step = make();
@@ -56,7 +49,7 @@ void check_ask_tell_equals_step(Make make) {
     CHECK(a.improved == b.improved);
   }
   CHECK(by_hand.evaluations() == by_step.evaluations());
-  CHECK(state_of(by_hand) == state_of(by_step));  // archive, counters, critics, buffers
+  CHECK(test::saved(by_hand) == test::saved(by_step));  // archive, counters, critics, buffers
 }
 
 // parallel::Evaluator that counts the batches it runs.
@@ -98,7 +91,7 @@ TEST_CASE("QdLoop ask/tell: misuse and results that do not fit are refused, and 
   auto algo = test::toy_pga_me(5);
   CHECK_THROWS_WITH_AS(algo.tell({}), doctest::Contains("no batch is pending"), Error);
   algo.initialise();
-  const std::string before = state_of(algo);
+  const std::string before = test::saved(algo);
   const auto& request = algo.ask();
   CHECK(algo.pending());
   CHECK_THROWS_WITH_AS(algo.ask(), doctest::Contains("was asked and not told"), Error);
@@ -136,7 +129,7 @@ TEST_CASE("QdLoop ask/tell: misuse and results that do not fit are refused, and 
   CHECK(stats.invalid == 1);
   CHECK(stats.added + stats.improved + stats.rejected == 7);
   CHECK_FALSE(algo.pending());
-  CHECK(state_of(algo) != before);
+  CHECK(test::saved(algo) != before);
   CHECK(algo.evaluations() == 40);
 }
 
@@ -153,5 +146,5 @@ TEST_CASE("QdLoop: a bundle's evaluator_type runs every batch") {
   }
   CHECK(CountingEvaluator::batches == 3);
   CHECK(CountingEvaluator::teams == 32 + 2 * 8);
-  CHECK(state_of(counted) == state_of(plain));
+  CHECK(test::saved(counted) == test::saved(plain));
 }

@@ -70,13 +70,6 @@ std::vector<std::size_t> record_ends(Algo& algo) {
   return ends;
 }
 
-template <class Algo>
-std::string saved(const Algo& algo) {
-  std::ostringstream os;
-  algo.save(os);
-  return os.str();
-}
-
 // A state cut in the middle of each record in turn is refused, and the loop that refused
 // it saves the very bytes it saved before (archive, counters and every emitter restored).
 template <class Make>
@@ -84,27 +77,27 @@ void check_failed_loads_restore(Make make) {
   auto source = make(61);
   source.initialise();
   source.step();
-  const std::string state = saved(source);
+  const std::string state = miqd::test::saved(source);
   const auto ends = record_ends(source);
   REQUIRE(ends.back() == state.size());
   auto target = make(62);
   target.initialise();
   target.step();
   target.step();
-  const std::string before = saved(target);
+  const std::string before = miqd::test::saved(target);
   REQUIRE(before != state);
   for (std::size_t r = 0; r + 1 < ends.size(); ++r) {
     CAPTURE(r);
     const std::size_t cut = ends[r] + (ends[r + 1] - ends[r]) / 2;
     std::istringstream truncated(state.substr(0, cut));
     CHECK_THROWS_AS(target.load(truncated), miqd::FormatError);
-    CHECK(saved(target) == before);
+    CHECK(miqd::test::saved(target) == before);
   }
   // The loop still works, and a whole state loads.
   target.step();
   std::istringstream whole(state);
   target.load(whole);
-  CHECK(saved(target) == state);
+  CHECK(miqd::test::saved(target) == state);
 }
 
 }  // namespace

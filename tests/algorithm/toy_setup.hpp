@@ -11,6 +11,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <sstream>
+#include <string>
 
 #include <doctest/doctest.h>
 
@@ -95,6 +96,14 @@ inline descriptor::FragmentDescriptor toy_fragments() {
 }
 
 // A 10 x 10 grid over the unit square (resized to the team by the loop).
+// The loop's whole saved state (archive, counters, every emitter), for exact comparisons.
+template <class Algo>
+std::string saved(const Algo& algo) {
+  std::ostringstream os;
+  algo.save(os);
+  return os.str();
+}
+
 inline archive::Grid toy_grid() { return archive::Grid({.cells_per_dim = {10, 10}}, 1); }
 
 // The two reproducibility properties every algorithm must have, checked the same way for
