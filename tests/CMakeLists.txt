@@ -1,5 +1,6 @@
-# One doctest runner per family: tests/<family>/*.cpp -> test_<family>.
-# A family folder is picked up automatically, so adding a folder of tests needs no edit here.
+# One doctest runner per family: tests/<family>/*.cpp -> test_<family>. The tree mirrors
+# include/miqd (tests/env/mujoco tests include/miqd/env/mujoco). A family folder is picked up
+# automatically, so adding a folder of tests needs no edit here.
 # tests/fuzz holds libFuzzer targets instead (root option MIQD_FUZZ).
 find_package(doctest REQUIRED)
 
@@ -19,12 +20,20 @@ foreach(family IN LISTS miqd_test_families)
      OR family STREQUAL "fuzz" OR family STREQUAL "mpi")
     continue()
   endif()
-  file(GLOB_RECURSE sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${family}/*.cpp)
-  if(NOT sources)
-    continue()
+  file(GLOB_RECURSE sources RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} CONFIGURE_DEPENDS
+       ${CMAKE_CURRENT_SOURCE_DIR}/${family}/*.cpp)
+  # A family's mujoco/ folder (tests/env/mujoco) needs the engine: it is a runner of its own,
+  # test_<family>_mujoco, built only when miqd has MuJoCo, so that test_<family> is the same
+  # runner with or without MuJoCo and a build without it names the tests it lacks.
+  set(mujoco_sources ${sources})
+  list(FILTER mujoco_sources INCLUDE REGEX "^${family}/mujoco/")
+  list(FILTER sources EXCLUDE REGEX "^${family}/mujoco/")
+  if(mujoco_sources AND MIQD_WITH_MUJOCO)
+    add_executable(test_${family}_mujoco ${mujoco_sources})
+    target_link_libraries(test_${family}_mujoco PRIVATE miqd_test_main miqd::mujoco)
+    add_test(NAME ${family}_mujoco COMMAND test_${family}_mujoco ${miqd_test_args})
   endif()
-  # The MuJoCo family needs the engine; it is skipped when miqd is built without it.
-  if(family STREQUAL "mujoco" AND NOT MIQD_WITH_MUJOCO)
+  if(NOT sources)
     continue()
   endif()
   add_executable(test_${family} ${sources})
@@ -35,7 +44,7 @@ foreach(family IN LISTS miqd_test_families)
   if(family STREQUAL "allocations")
     target_sources(test_${family} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support/counting_allocator.cpp)
   endif()
-  if(family STREQUAL "mujoco" OR family STREQUAL "algorithm" OR family STREQUAL "allocations")
+  if(family STREQUAL "algorithm" OR family STREQUAL "allocations")
     if(MIQD_WITH_MUJOCO)
       target_link_libraries(test_${family} PRIVATE miqd::mujoco)
     endif()
@@ -53,7 +62,7 @@ endforeach()
 # multi-threaded test cases with a filter.
 if(MIQD_SANITIZE_THREAD)
   add_executable(test_threads
-    parallel/thread_pool.cpp parallel/evaluator.cpp rl/policy_gradient.cpp
+    parallel/thread_pool.cpp parallel/evaluator.cpp variation/policy_gradient.cpp
     algorithm/map_elites.cpp algorithm/pga_map_elites.cpp algorithm/qd_pg.cpp algorithm/miqd.cpp
     algorithm/dcg_map_elites.cpp algorithm/gradient_emitters.cpp)
   target_link_libraries(test_threads PRIVATE miqd_test_main)

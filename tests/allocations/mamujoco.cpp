@@ -10,7 +10,7 @@
 
 #include <miqd/env/mujoco/mamujoco.hpp>
 
-#include "mujoco/support.hpp"
+#include "env/mujoco/support.hpp"
 #include "support/counting_allocator.hpp"
 #include "support/seed.hpp"
 

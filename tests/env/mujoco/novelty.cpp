@@ -17,7 +17,7 @@
 #include <miqd/nn/team.hpp>
 #include <miqd/rl/replay_buffer.hpp>
 
-#include "support.hpp"
+#include "env/mujoco/support.hpp"
 #include "support/approx.hpp"
 #include "support/seed.hpp"
 

@@ -8,7 +8,7 @@
 
 #include <miqd/env/mujoco/mamujoco.hpp>
 
-#include "support.hpp"
+#include "env/mujoco/support.hpp"
 #include "support/seed.hpp"
 
 using miqd::env::mujoco::make_task;
