@@ -11,11 +11,11 @@
 #include <cstddef>
 #include <cstdint>
 #include <sstream>
-#include <string>
 
 #include <doctest/doctest.h>
 
 #include "support/archives.hpp"
+#include "support/resume.hpp"
 
 namespace miqd::test {
 
@@ -96,14 +96,6 @@ inline descriptor::FragmentDescriptor toy_fragments() {
 }
 
 // A 10 x 10 grid over the unit square (resized to the team by the loop).
-// The loop's whole saved state (archive, counters, every emitter), for exact comparisons.
-template <class Algo>
-std::string saved(const Algo& algo) {
-  std::ostringstream os;
-  algo.save(os);
-  return os.str();
-}
-
 inline archive::Grid toy_grid() { return archive::Grid({.cells_per_dim = {10, 10}}, 1); }
 
 // The two reproducibility properties every algorithm must have, checked the same way for
