@@ -2,13 +2,20 @@
 // initialise() + 3 iterations at a fixed seed. A refactor that must not change behaviour
 // keeps them; a change of behaviour updates the digest in the same commit and says why in
 // its message. On a mismatch the test prints the statistics and both digests.
+//
+// The digests hold on any x86-64 machine: the tests are built for the baseline instruction
+// set, and nothing in the library reads a CPU-specific approximation (nn::Adam took its
+// square roots from Eigen's rsqrt-based fast path, whose last bits differ between
+// processors; it no longer does). Eigen's product blocking, which depends on the cache
+// sizes it detects, was checked not to change these results (16 KiB to 64 KiB of L1,
+// 256 KiB to 2 MiB of L2, 0.5 MiB to 512 MiB of L3).
 #include <doctest/doctest.h>
 
+#include <miqd/io/binary.hpp>
 #include <miqd/io/checksum.hpp>
 
 #include <cstdint>
 #include <cstdio>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -29,18 +36,31 @@ std::string describe(const miqd::algorithm::IterationStats& s) {
 }
 
 struct Digest {
-  std::uint32_t archive = 0;  // CRC-32 of the archive's serialised bytes
+  std::uint32_t archive = 0;  // CRC-32 of the archive's contents (archive_contents)
   std::uint32_t stats = 0;    // CRC-32 of describe() of iterations 0..3
   std::string text;           // the statistics and both digests, shown on a mismatch
 };
+
+// The archive's contents in a canonical encoding that does not depend on the checkpoint
+// format: the occupied cells in insertion order (sampling depends on it), each with its
+// fitness, descriptor and solution.
+template <class Archive>
+std::vector<std::uint8_t> archive_contents(const Archive& archive) {
+  miqd::io::BinaryWriter w;
+  for (const std::size_t cell : archive.occupied_cells()) {
+    w.put<std::uint64_t>(cell);
+    w.put(archive.fitness(cell));
+    w.put_array(archive.descriptor(cell));
+    w.put_array(archive.solution(cell));
+  }
+  return w.take();
+}
 
 template <class Algo>
 Digest digest_of(Algo algo) {
   std::string stats = describe(algo.initialise());
   for (int i = 0; i < 3; ++i) stats += describe(algo.step());
-  std::ostringstream bytes;
-  algo.archive().write(bytes);
-  Digest d{miqd::io::crc32(bytes.str()), miqd::io::crc32(stats), stats};
+  Digest d{miqd::io::crc32(archive_contents(algo.archive())), miqd::io::crc32(stats), stats};
   char hex[64];
   std::snprintf(hex, sizeof hex, "archive 0x%08x, stats 0x%08x", d.archive, d.stats);
   d.text += hex;
@@ -58,21 +78,21 @@ constexpr std::uint64_t kSeed = 424242;
 }  // namespace
 
 TEST_CASE("golden: MapElitesMA after initialise + 3 iterations") {
-  check_digest(digest_of(miqd::test::toy_map_elites(kSeed)), 0x423222b3u, 0xbc3f5051u);
+  check_digest(digest_of(miqd::test::toy_map_elites(kSeed)), 0x21e3f3e1u, 0xbc3f5051u);
 }
 
 TEST_CASE("golden: PgaMapElitesMA after initialise + 3 iterations") {
-  check_digest(digest_of(miqd::test::toy_pga_me(kSeed)), 0x24b14103u, 0x87de81a8u);
+  check_digest(digest_of(miqd::test::toy_pga_me(kSeed)), 0xed53e9d6u, 0xfd17a88bu);
 }
 
 TEST_CASE("golden: QdPgMA after initialise + 3 iterations") {
-  check_digest(digest_of(miqd::test::toy_qd_pg_ma(kSeed)), 0x33341d44u, 0xa3ad2872u);
+  check_digest(digest_of(miqd::test::toy_qd_pg_ma(kSeed)), 0xc34e32e7u, 0x92fa577bu);
 }
 
 TEST_CASE("golden: DcgMapElitesMA after initialise + 3 iterations") {
-  check_digest(digest_of(miqd::test::toy_dcg_me(kSeed)), 0xfc5b0159u, 0xb93ba2b7u);
+  check_digest(digest_of(miqd::test::toy_dcg_me(kSeed)), 0xad1d35c3u, 0x86ad936du);
 }
 
 TEST_CASE("golden: Miqd after initialise + 3 iterations") {
-  check_digest(digest_of(miqd::test::toy_miqd_loop(kSeed)), 0x3eaea69au, 0x7f22a098u);
+  check_digest(digest_of(miqd::test::toy_miqd_loop(kSeed)), 0x62a631c4u, 0xdcfe75aeu);
 }

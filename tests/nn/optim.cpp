@@ -65,6 +65,38 @@ TEST_CASE("Adam: three steps worked out by hand") {
   CHECK_THROWS_AS(miqd::nn::Adam<float>(3, {.eps = 0.0}), miqd::ConfigError);
 }
 
+TEST_CASE("Adam<float>: every step is the documented formula with exact square roots, bit for bit") {
+  // The reference is written element by element with std::sqrt, which IEEE 754 makes
+  // correctly rounded on every processor. Eigen's vectorised float sqrt would differ in the
+  // last bits (an rsqrt estimate), and from one CPU to another: that broke reproducibility
+  // across machines.
+  const std::size_t n = 1003;  // many packets and a tail
+  miqd::Rng rng(miqd::test::seed());
+  const miqd::nn::AdamParams params{.lr = 3e-4, .beta1 = 0.9, .beta2 = 0.999, .eps = 1e-8};
+  miqd::nn::Adam<float> adam(n, params);
+  std::vector<float> theta(n), ref(n), m(n, 0.0f), v(n, 0.0f), g(n);
+  for (std::size_t i = 0; i < n; ++i) theta[i] = ref[i] = static_cast<float>(rng.normal());
+  for (int t = 1; t <= 5; ++t) {
+    // Gradients over many magnitudes, so that v spans many binades.
+    for (std::size_t i = 0; i < n; ++i) g[i] = static_cast<float>(rng.normal() * std::pow(10.0, rng.uniform(-6.0, 2.0)));
+    adam.step(std::span<float>(theta), std::span<const float>(g));
+    const double c1 = 1.0 - std::pow(params.beta1, t), c2 = 1.0 - std::pow(params.beta2, t);
+    const auto step = static_cast<float>(params.lr / c1);
+    const auto inv = static_cast<float>(1.0 / std::sqrt(c2));
+    const auto eps = static_cast<float>(params.eps);
+    const auto b1 = static_cast<float>(params.beta1), b2 = static_cast<float>(params.beta2);
+    for (std::size_t i = 0; i < n; ++i) {
+      m[i] = b1 * m[i] + (1.0f - b1) * g[i];
+      v[i] = b2 * v[i] + (1.0f - b2) * (g[i] * g[i]);
+      ref[i] -= step * m[i] / (std::sqrt(v[i]) * inv + eps);
+    }
+    std::size_t differ = 0;
+    for (std::size_t i = 0; i < n; ++i) differ += theta[i] != ref[i];
+    CAPTURE(t);
+    CHECK(differ == 0);
+  }
+}
+
 TEST_CASE("Adam minimises a quadratic through an Mlp's parameter span") {
   // f(theta) = 0.5 ||theta - c||^2 has gradient theta - c; Adam converges to c.
   Mlp<double> net({2, 2}, {Activation::identity});

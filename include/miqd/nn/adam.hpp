@@ -82,7 +82,13 @@ class Adam {
     const auto step_size = static_cast<T>(params_.lr / c1);
     const auto inv_sqrt_c2 = static_cast<T>(1.0 / std::sqrt(c2));
     const auto eps = static_cast<T>(params_.eps);
-    p.array() -= step_size * m_.array() / (v_.array().sqrt() * inv_sqrt_c2 + eps);
+    // Exact square roots. Eigen's vectorised float sqrt (under EIGEN_FAST_MATH, its
+    // default) is the CPU's rsqrt estimate refined once, whose last bits differ between
+    // processors, so training (and every archive after it) differed from one machine to
+    // the next. A float's square root taken in double and rounded back is the correctly
+    // rounded float square root, and stays vectorised.
+    p.array() -= step_size * m_.array() /
+                 (v_.array().template cast<double>().sqrt().template cast<T>() * inv_sqrt_c2 + eps);
   }
 
   /// @brief As step(span, span) with an Eigen gradient (e.g. the buffer backward() filled).
