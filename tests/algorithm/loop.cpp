@@ -46,27 +46,23 @@ struct WithInvalidParts {
       std::tuple<NanTeams, miqd::algorithm::PgEmitter<>, miqd::algorithm::CemEmitter>;
 };
 
-// Where each record of QdLoop::save() ends: the 24-byte header, the archive, then each
-// emitter that saves state, in tuple order.
-template <class Algo>
-std::vector<std::size_t> record_ends(Algo& algo) {
-  std::vector<std::size_t> ends{24};
-  std::ostringstream archive;
-  algo.archive().write(archive);
-  ends.push_back(ends.back() + archive.str().size());
-  std::apply(
-      [&](const auto&... e) {
-        (
-            [&] {
-              if constexpr (requires(std::ostream& os) { e.save(os); }) {
-                std::ostringstream os;
-                e.save(os);
-                ends.push_back(ends.back() + os.str().size());
-              }
-            }(),
-            ...);
-      },
-      algo.emitters());
+// Where each record of a saved state ends (the loop's counters, the archive, then every
+// record each emitter writes: buffers, critics, networks, optimisers, ...), read from the
+// frames themselves as miqd/io/record.hpp documents them: 8 magic, u16 name length n,
+// name, u32 version, u64 payload length L, payload, u32 CRC-32.
+std::vector<std::size_t> record_ends(const std::string& state) {
+  auto le = [&](std::size_t at, int bytes) {
+    std::uint64_t v = 0;
+    for (int i = bytes - 1; i >= 0; --i) v = (v << 8) | static_cast<unsigned char>(state[at + i]);
+    return v;
+  };
+  std::vector<std::size_t> ends{0};
+  while (ends.back() < state.size()) {
+    const std::size_t at = ends.back();
+    REQUIRE(state.compare(at, 8, "MIQDREC\n") == 0);
+    const auto n = le(at + 8, 2);
+    ends.push_back(at + 26 + n + le(at + 10 + n + 4, 8));
+  }
   return ends;
 }
 
@@ -78,8 +74,9 @@ void check_failed_loads_restore(Make make) {
   source.initialise();
   source.step();
   const std::string state = miqd::test::saved(source);
-  const auto ends = record_ends(source);
+  const auto ends = record_ends(state);
   REQUIRE(ends.back() == state.size());
+  REQUIRE(ends.size() >= 3);  // the counters and the archive, then the emitters' records
   auto target = make(62);
   target.initialise();
   target.step();

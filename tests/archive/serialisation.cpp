@@ -4,6 +4,7 @@
 #include <miqd/archive/grid.hpp>
 #include <miqd/core/error.hpp>
 #include <miqd/core/rng.hpp>
+#include <miqd/io/record.hpp>
 
 #include <cstdint>
 #include <cstring>
@@ -121,25 +122,28 @@ TEST_CASE("Archive file: truncated or corrupted streams are rejected, archive un
   CHECK(snapshot(target) == snapshot(source));
 }
 
-TEST_CASE("Archive file: a damaged CVT header claiming 2^32 x 1024 centroids fails as truncated") {
-  // The centroid count is read before the header's checksum can be verified, so it may be
-  // corrupt: the reader must stop at the end of the data instead of allocating 16 TiB.
-  Cvt a(CvtParams{.num_cells = 4, .dims = 2, .num_samples = 16, .kmeans_iterations = 1}, 1);
-  std::string bytes = bytes_of(a);
-  auto put_u64 = [&](std::size_t at, std::uint64_t v) { std::memcpy(bytes.data() + at, &v, 8); };
-  // magic 8, version 4, kind 4, solution size 8; then the CVT's cells, dims, samples.
-  put_u64(24, std::uint64_t{1} << 32);
-  put_u64(32, 1024);
-  put_u64(40, std::uint64_t{1} << 32);
-  // The stream goes on with 2 x 1024 bounds and a few centroids, then ends.
-  const std::string head = bytes.substr(0, 64);
-  std::string damaged = head + std::string(2 * 1024 * sizeof(double) + 4096, '\0');
-  std::istringstream is(damaged, std::ios::binary);
+TEST_CASE("Archive file: a CVT header claiming 2^32 x 1024 centroids fails as truncated, allocating nothing") {
+  // A record whose checksum is right but whose header lies (a fuzzer finds such inputs: it
+  // learns the CRC from the comparison): the reader must see that the payload cannot hold
+  // the centroids before it allocates 16 TiB for them.
+  miqd::io::RecordWriter w("archive", Cvt::format_version);
+  w.put(static_cast<std::uint32_t>(miqd::archive::CvtTessellation::kind_tag));
+  w.put<std::uint64_t>(1);                      // solution size
+  w.put<std::uint64_t>(std::uint64_t{1} << 32);  // cells
+  w.put<std::uint64_t>(1024);                    // dims
+  w.put<std::uint64_t>(std::uint64_t{1} << 32);  // samples
+  w.put<std::uint64_t>(1);                       // k-means iterations
+  w.put<std::uint64_t>(7);                       // seed
+  w.put_array(std::span<const double>(std::vector<double>(2 * 1024, 0.0)));
+  w.put_array(std::span<const float>(std::vector<float>(1024, 0.5f)));
+  std::ostringstream os(std::ios::binary);
+  w.write(os);
+  std::istringstream is(os.str(), std::ios::binary);
   try {
     (void)Cvt::read(is);
-    FAIL("a truncated CVT header was accepted");
+    FAIL("a CVT header claiming more centroids than the record holds was accepted");
   } catch (const miqd::FormatError& e) {
-    CHECK(std::string(e.what()).find("truncated while reading cvt centroids") != std::string::npos);
+    CHECK(std::string(e.what()).find("record 'archive': truncated: 4398046511104 elements") != std::string::npos);
   }
 }
 

@@ -18,7 +18,7 @@ void read_as(const std::string& bytes) {
   std::istringstream in(bytes);
   try {
     const Archive a = Archive::read(in);
-    // The reader stops after the elites' checksum; what it consumed is one whole archive.
+    // The reader stops after the archive's record; what it consumed is one whole archive.
     std::ostringstream out;
     a.write(out);
     miqd::fuzz::require(out.str() == miqd::fuzz::consumed(bytes, in),
@@ -34,5 +34,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   // The kind tag makes at most one of the two succeed; both must fail cleanly otherwise.
   read_as<miqd::archive::Grid>(bytes);
   read_as<miqd::archive::Cvt>(bytes);
+  // Again with the record frame repaired (lengths, CRC-32), so mutations reach the parser.
+  const std::string fixed = miqd::fuzz::repair_records(bytes);
+  read_as<miqd::archive::Grid>(fixed);
+  read_as<miqd::archive::Cvt>(fixed);
   return 0;
 }

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <cstdlib>
 #include <span>
+#include <string>
 #include <vector>
 
 #include "fuzz_support.hpp"
@@ -47,14 +48,10 @@ void decode(std::span<const std::uint8_t> bytes) {
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::span<const std::uint8_t> in(data, size);
   decode(in);
-  // A random mutation almost never keeps the size field and the CRC-32 right, so the same
-  // bytes are decoded a second time with both repaired: that reaches the section table.
-  if (size >= miqd::io::detail::checkpoint_header + 4) {
-    std::vector<std::uint8_t> fixed(in.begin(), in.end());
-    miqd::io::detail::store_le<std::uint64_t>(size, fixed.data() + 16);
-    const auto crc = miqd::io::crc32(std::span<const std::uint8_t>(fixed).first(size - 4));
-    miqd::io::detail::store_le<std::uint32_t>(crc, fixed.data() + size - 4);
-    decode(fixed);
-  }
+  // A random mutation almost never keeps the lengths and CRC-32s right, so the same bytes
+  // are decoded a second time with the record frames repaired: that reaches the section
+  // table and the sections.
+  const std::string fixed = miqd::fuzz::repair_records(std::string(reinterpret_cast<const char*>(data), size));
+  decode(std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(fixed.data()), fixed.size()));
   return 0;
 }

@@ -7,6 +7,7 @@
 #include <miqd/core/rng.hpp>
 #include <miqd/io/binary.hpp>
 #include <miqd/io/checkpoint.hpp>
+#include <miqd/io/record.hpp>
 #include <miqd/nn/adam.hpp>
 #include <miqd/nn/mlp.hpp>
 #include <miqd/nn/serialize.hpp>
@@ -96,14 +97,17 @@ int main(int argc, char** argv) {
                        archive_bytes(Cvt({.num_cells = 8, .dims = 2, .num_samples = 64, .kmeans_iterations = 3}, 2),
                                      6, rng));
 
-  // Found by fuzz_archive: a CVT header claiming 2^32 cells of 1024 dimensions (before its
-  // checksum is checked) made the reader allocate 16 TiB of centroids up front.
-  std::string huge = archive_bytes(Cvt({.num_cells = 4, .dims = 2, .num_samples = 16, .kmeans_iterations = 1}, 1),
-                                   0, rng).substr(0, 64);
-  for (const auto& [at, v] : {std::pair<std::size_t, std::uint64_t>{24, std::uint64_t{1} << 32}, {32, 1024},
-                              {40, std::uint64_t{1} << 32}})
-    for (std::size_t i = 0; i < 8; ++i) huge[at + i] = static_cast<char>((v >> (8 * i)) & 0xff);
-  put(root / "archive", "cvt-huge-header", huge + std::string(2 * 1024 * sizeof(double) + 64, '\0'));
+  // Found by fuzz_archive: a CVT header claiming 2^32 cells of 1024 dimensions made the
+  // reader allocate 16 TiB of centroids up front. Here with a valid checksum (a fuzzer
+  // learns it from the comparison), so only the size check before allocating stops it.
+  miqd::io::RecordWriter huge("archive", Cvt::format_version);
+  huge.put(static_cast<std::uint32_t>(miqd::archive::CvtTessellation::kind_tag));
+  for (const std::uint64_t v : {std::uint64_t{1}, std::uint64_t{1} << 32, std::uint64_t{1024}, std::uint64_t{1} << 32,
+                                std::uint64_t{1}, std::uint64_t{7}})
+    huge.put(v);  // solution size, cells, dims, samples, k-means iterations, seed
+  huge.put_array(std::span<const double>(std::vector<double>(2 * 1024, 0.0)));
+  const auto huge_bytes = huge.framed();
+  put(root / "archive", "cvt-huge-header", std::string(huge_bytes.begin(), huge_bytes.end()));
 
   networks<float>(root / "network", "float");
   networks<double>(root / "network", "double");

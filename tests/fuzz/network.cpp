@@ -26,11 +26,12 @@ void load_network(const std::string& bytes) {
 
 template <class T>
 void load_adam(const std::string& bytes) {
-  // The record's own size field (bytes 20..27), capped, sizes the destination, so that
-  // valid records load instead of all stopping at the size check.
+  // The record's own size field (bytes 30..37: after the 29-byte frame header of `nn.adam`
+  // and the scalar width), capped, sizes the destination, so that valid records load
+  // instead of all stopping at the size check.
   std::uint64_t stored = 0;
-  for (std::size_t i = 0; i < 8 && 20 + i < bytes.size(); ++i)
-    stored |= std::uint64_t{static_cast<unsigned char>(bytes[20 + i])} << (8 * i);
+  for (std::size_t i = 0; i < 8 && 30 + i < bytes.size(); ++i)
+    stored |= std::uint64_t{static_cast<unsigned char>(bytes[30 + i])} << (8 * i);
   miqd::nn::Adam<T> adam(static_cast<std::size_t>(std::min<std::uint64_t>(stored, 4096)));
   std::istringstream in(bytes);
   try {
@@ -51,5 +52,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   load_network<double>(bytes);
   load_adam<float>(bytes);
   load_adam<double>(bytes);
+  // Again with the record frame repaired (lengths, CRC-32), so mutations reach the parser.
+  const std::string fixed = miqd::fuzz::repair_records(bytes);
+  load_network<float>(fixed);
+  load_network<double>(fixed);
+  load_adam<float>(fixed);
+  load_adam<double>(fixed);
   return 0;
 }

@@ -132,9 +132,12 @@ TEST_CASE("binary: reader bounds checks raise FormatError naming the payload and
 TEST_CASE("checkpoint: encode/decode round trip and section access") {
   const auto ck = sample(42);
   const auto bytes = miqd::io::encode_checkpoint(ck);
-  // Size from the documented layout: 24 header + sections + 4 CRC.
-  CHECK(bytes.size() == 24 + (2 + 4 + 8 + 8 + 8 + 8 + 15) + (2 + 7 + 8 + 1000) + (2 + 5 + 8) + 4);
-  CHECK(std::string(bytes.begin(), bytes.begin() + 8) == "MIQDCKPT");
+  // Size from the documented layout: a record is 26 bytes of frame plus its name and
+  // payload. The table: 4 + per section (8 + name + 8); then one record per section.
+  const std::size_t table = 26 + 10 + 4 + (16 + 4) + (16 + 7) + (16 + 5);
+  CHECK(bytes.size() == table + (26 + 4 + 8 + 8 + 8 + 15) + (26 + 7 + 1000) + (26 + 5));
+  CHECK(std::string(bytes.begin(), bytes.begin() + 20) == std::string("MIQDREC\n\x0a\0checkpoint", 20));
+  CHECK(std::string(bytes.begin() + table, bytes.begin() + table + 14) == std::string("MIQDREC\n\x04\0loop", 14));
   const auto back = miqd::io::decode_checkpoint(bytes);
   CHECK(back == ck);
   auto r = back.reader("loop");
@@ -154,19 +157,37 @@ TEST_CASE("checkpoint: damaged data is rejected with a message naming the defect
   SUBCASE("truncated") {
     for (const std::size_t keep : {std::size_t{0}, std::size_t{5}, std::size_t{20}, good.size() / 2, good.size() - 1}) {
       const std::vector<std::uint8_t> cut(good.begin(), good.begin() + static_cast<std::ptrdiff_t>(keep));
-      CHECK_THROWS_WITH_AS(miqd::io::decode_checkpoint(cut, "ck.bin"), doctest::Contains("ck.bin: truncated"),
+      CHECK_THROWS_WITH_AS(miqd::io::decode_checkpoint(cut, "ck.bin"), doctest::Contains("truncated"),
+                           miqd::FormatError);
+      CHECK_THROWS_WITH_AS(miqd::io::decode_checkpoint(cut, "ck.bin"), doctest::Contains("ck.bin: "),
                            miqd::FormatError);
     }
+    // A cut in the middle of the file names the section it falls in.
+    const std::vector<std::uint8_t> cut(good.begin(), good.begin() + 600);
+    CHECK_THROWS_WITH_AS(miqd::io::decode_checkpoint(cut, "ck.bin"),
+                         doctest::Contains("ck.bin: truncated: 600 bytes, and section 'archive' needs bytes"),
+                         miqd::FormatError);
   }
   SUBCASE("flipped byte in a payload") {
     auto bad = good;
     bad[600] ^= 0x10;
+    CHECK_THROWS_WITH_AS(miqd::io::decode_checkpoint(bad), doctest::Contains("section 'archive'"), miqd::FormatError);
     CHECK_THROWS_WITH_AS(miqd::io::decode_checkpoint(bad), doctest::Contains("checksum mismatch"), miqd::FormatError);
   }
   SUBCASE("flipped byte in the checksum itself") {
     auto bad = good;
     bad[bad.size() - 2] ^= 0x01;
+    CHECK_THROWS_WITH_AS(miqd::io::decode_checkpoint(bad), doctest::Contains("section 'empty'"), miqd::FormatError);
     CHECK_THROWS_WITH_AS(miqd::io::decode_checkpoint(bad), doctest::Contains("checksum mismatch"), miqd::FormatError);
+  }
+  SUBCASE("every single flipped bit is caught") {
+    for (std::size_t i = 0; i < good.size(); ++i) {
+      for (int bit = 0; bit < 8; ++bit) {
+        auto bad = good;
+        bad[i] ^= static_cast<std::uint8_t>(1U << bit);
+        CHECK_THROWS_AS(miqd::io::decode_checkpoint(bad), miqd::FormatError);
+      }
+    }
   }
   SUBCASE("bad magic") {
     auto bad = good;
@@ -175,10 +196,10 @@ TEST_CASE("checkpoint: damaged data is rejected with a message naming the defect
     const std::vector<std::uint8_t> png = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n', 0, 0};
     CHECK_THROWS_WITH_AS(miqd::io::decode_checkpoint(png), doctest::Contains("bad magic"), miqd::FormatError);
   }
-  SUBCASE("unknown version") {
+  SUBCASE("another version") {
     auto bad = good;
-    bad[8] = 2;
-    CHECK_THROWS_WITH_AS(miqd::io::decode_checkpoint(bad), doctest::Contains("unknown format version 2"),
+    bad[20] = 3;  // the table record's version: after the magic (8), name length (2), name (10)
+    CHECK_THROWS_WITH_AS(miqd::io::decode_checkpoint(bad), doctest::Contains("version 3, this build reads version 2"),
                          miqd::FormatError);
   }
   SUBCASE("trailing data") {

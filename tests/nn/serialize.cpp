@@ -77,8 +77,9 @@ TEST_CASE("serialise: damaged streams raise FormatError; other shapes DimensionE
   std::stringstream ss;
   miqd::nn::save(ss, net);
   const std::string bytes = ss.str();
-  // 8 magic + 12 header + 4 count + 3*8 sizes + 2 activations + 8 count + 50*4 + 8 checksum.
-  CHECK(bytes.size() == 8 + 12 + 4 + 24 + 2 + 8 + 50 * 4 + 8);
+  // The record frame (26 bytes + the name "nn.network"), then the payload: 1 scalar width +
+  // 4 count + 3*8 sizes + 2 activations + 8 count + 50*4 parameters.
+  CHECK(bytes.size() == 26 + 10 + 1 + 4 + 24 + 2 + 8 + 50 * 4);
 
   auto error_of = [](const std::string& data, auto&& load) -> std::string {
     std::istringstream is(data);
@@ -112,7 +113,7 @@ TEST_CASE("serialise: damaged streams raise FormatError; other shapes DimensionE
   CHECK((dest.parameters().array() == 7.0f).all());
   // A corrupted layout field is caught too (by the checksum, or as implausible).
   std::string bad_size = bytes;
-  bad_size[24] = static_cast<char>(bad_size[24] + 1);  // first layer size 3 -> 4
+  bad_size[37] = static_cast<char>(bad_size[37] + 1);  // first layer size 3 -> 4 (after 32 + 1 + 4)
   CHECK(error_of(bad_size, load_fresh).rfind("format: ", 0) == 0);
   // Not our format at all.
   CHECK(error_of("hello, this is not a network file at all, really", load_fresh).find("bad magic") !=
@@ -121,7 +122,7 @@ TEST_CASE("serialise: damaged streams raise FormatError; other shapes DimensionE
   CHECK(error_of(bytes, [](std::istream& is) { (void)miqd::nn::load_mlp<double>(is); })
             .find("stored as float32") != std::string::npos);
   miqd::nn::Adam<float> a2(50);
-  CHECK(error_of(bytes, [&](std::istream& is) { miqd::nn::load(is, a2); }).find("expected a record of kind Adam") !=
+  CHECK(error_of(bytes, [&](std::istream& is) { miqd::nn::load(is, a2); }).find("record 'nn.adam': found record 'nn.network' instead") !=
         std::string::npos);
   // Valid record, other layout.
   Mlp<float> other({3, 9, 2}, {Activation::tanh, Activation::identity});

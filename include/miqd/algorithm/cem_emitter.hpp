@@ -16,6 +16,7 @@
 #include <miqd/core/eigen.hpp>
 #include <miqd/core/error.hpp>
 #include <miqd/core/rng.hpp>
+#include <miqd/io/record.hpp>
 #include <miqd/variation/team_cem.hpp>
 
 namespace miqd::algorithm {
@@ -103,29 +104,27 @@ class CemEmitter {
   /// The distribution, or nullptr before the first emit.
   [[nodiscard]] const variation::TeamCem* distribution() const noexcept { return cem_.get(); }
 
-  /// Writes whether the distribution exists, and then the distribution.
+  /// Writes an `emitter.cem` record (whether the distribution exists, and its size), then
+  /// the distribution's record.
   void save(std::ostream& os) const {
-    const char started = cem_ ? 1 : 0;
-    os.write(&started, 1);
-    if (cem_) {
-      const std::uint64_t size = cem_->dim();
-      os.write(reinterpret_cast<const char*>(&size), sizeof size);
-      cem_->save(os);
-    }
+    io::RecordWriter w("emitter.cem", 1);
+    w.put(cem_ != nullptr);
+    w.put<std::uint64_t>(cem_ ? cem_->dim() : 0);
+    w.write(os);
+    if (cem_) cem_->save(os);
   }
 
-  /// Restores what save() wrote. @throws miqd::FormatError on a truncated stream.
+  /// Restores what save() wrote. @throws miqd::FormatError on a truncated or corrupt stream.
   void load(std::istream& is) {
-    char started = 0;
-    if (!is.read(&started, 1)) throw FormatError("CemEmitter::load: truncated stream");
+    io::RecordReader r = io::read_record(is, "emitter.cem", 1);
+    const bool started = r.get<bool>();
+    const std::size_t size = r.get_size("team size", std::uint64_t{1} << 32);
+    r.expect_end();
     if (!started) {
       cem_.reset();
       return;
     }
-    std::uint64_t size = 0;
-    if (!is.read(reinterpret_cast<char*>(&size), sizeof size) || size == 0 || size > (1ULL << 32)) {
-      throw FormatError("CemEmitter::load: truncated or corrupted distribution header");
-    }
+    if (size == 0) throw r.error("a started distribution of size 0");
     auto cem = std::make_unique<variation::TeamCem>(std::vector<float>(size, 0.0f), p_.cem);
     cem->load(is);
     cem_ = std::move(cem);

@@ -20,6 +20,7 @@
 #include <miqd/core/eigen.hpp>
 #include <miqd/core/error.hpp>
 #include <miqd/core/rng.hpp>
+#include <miqd/io/record.hpp>
 #include <miqd/intrinsic/bd_distance.hpp>
 #include <miqd/rl/conditioned_actor.hpp>
 #include <miqd/rl/matd3.hpp>
@@ -289,8 +290,9 @@ class DcgEmitter {
     require_setup();
     buffer_->save(os);
     learner_->save(os);
-    const std::uint64_t steps = steps_;
-    os.write(reinterpret_cast<const char*>(&steps), sizeof steps);
+    io::RecordWriter w("emitter.dcg", 1);
+    w.put<std::uint64_t>(steps_);
+    w.write(os);
   }
 
   /// Restores what save() wrote. @throws miqd::FormatError on a truncated or foreign stream.
@@ -301,10 +303,9 @@ class DcgEmitter {
       throw FormatError("DcgEmitter::load: the saved replay buffer has another layout");
     }
     learner_->load(is);
-    std::uint64_t steps = 0;
-    if (!is.read(reinterpret_cast<char*>(&steps), sizeof steps)) {
-      throw FormatError("DcgEmitter::load: truncated stream (step counter)");
-    }
+    io::RecordReader r = io::read_record(is, "emitter.dcg", 1);
+    const auto steps = r.get<std::uint64_t>();
+    r.expect_end();
     *buffer_ = std::move(buffer);
     steps_ = steps;
   }

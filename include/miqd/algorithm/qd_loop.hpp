@@ -29,6 +29,7 @@
 #include <miqd/core/rng.hpp>
 #include <miqd/env/concepts.hpp>
 #include <miqd/env/rollout.hpp>
+#include <miqd/io/record.hpp>
 #include <miqd/nn/init.hpp>
 #include <miqd/nn/team.hpp>
 #include <miqd/parallel/evaluator.hpp>
@@ -425,8 +426,10 @@ class QdLoop {
       throw Error("QdLoop::save: the batch of iteration " + std::to_string(request_.iteration) +
                   " was asked and not told; a checkpoint holds only completed iterations");
     }
-    const std::uint64_t header[3] = {kStateMagic, iteration_, evaluations_};
-    os.write(reinterpret_cast<const char*>(header), sizeof header);
+    io::RecordWriter w("loop", 1);
+    w.put<std::uint64_t>(iteration_);
+    w.put<std::uint64_t>(evaluations_);
+    w.write(os);
     archive_.write(os);
     std::apply(
         [&](const auto&... e) {
@@ -462,10 +465,10 @@ class QdLoop {
 
  private:
   void load_unchecked(std::istream& is) {
-    std::uint64_t header[3] = {};
-    if (!is.read(reinterpret_cast<char*>(header), sizeof header) || header[0] != kStateMagic) {
-      throw FormatError("QdLoop::load: not a miqd loop state (bad or missing header)");
-    }
+    io::RecordReader header = io::read_record(is, "loop", 1);
+    const auto iteration = header.get<std::uint64_t>();
+    const auto evaluations = header.get<std::uint64_t>();
+    header.expect_end();
     archive_type a = archive_type::read(is);
     if (a.solution_size() != archive_.solution_size() ||
         a.descriptor_size() != archive_.descriptor_size() || a.capacity() != archive_.capacity()) {
@@ -481,11 +484,9 @@ class QdLoop {
         },
         emitters_);
     archive_ = std::move(a);
-    iteration_ = header[1];
-    evaluations_ = header[2];
+    iteration_ = static_cast<std::size_t>(iteration);
+    evaluations_ = static_cast<std::size_t>(evaluations);
   }
-
-  static constexpr std::uint64_t kStateMagic = 0x3130504f4f4c514dULL;  // "MQLOOP01"
 
   context_type context() {
     return context_type{archive_, layout_, env_, pool_, params_.rollout, iteration_};

@@ -20,7 +20,7 @@
 #include <vector>
 
 #include <miqd/archive/concepts.hpp>
-#include <miqd/archive/detail/binary_io.hpp>
+#include <miqd/io/record.hpp>
 #include <miqd/archive/insert_status.hpp>
 #include <miqd/core/error.hpp>
 #include <miqd/core/rng.hpp>
@@ -289,10 +289,10 @@ class BasicArchive {
   /**
    * @brief Writes the archive in miqd's binary archive format.
    *
-   * Layout: magic "MIQDARCH", format version, tessellation kind, solution size, the
-   * tessellation's parameters (CVT centroids included), a checksum of that header, then the
-   * number of elites and each elite (cell, fitness, descriptor, solution) in occupied_cells()
-   * order, and a checksum of that body. Numbers are in the machine's byte order.
+   * One `archive` record (miqd/io/record.hpp: name, version, length, CRC-32) whose
+   * payload is, little-endian: the tessellation kind, the solution size, the tessellation's
+   * parameters (CVT centroids included), then the number of elites and each elite (cell,
+   * fitness, descriptor, solution) in occupied_cells() order.
    *
    * @param os the output stream (binary mode).
    * @throws miqd::FormatError when the stream fails.
@@ -331,7 +331,6 @@ class BasicArchive {
 
  private:
   static constexpr std::uint32_t kNoWinner = std::numeric_limits<std::uint32_t>::max();
-  static constexpr char kMagic[8] = {'M', 'I', 'Q', 'D', 'A', 'R', 'C', 'H'};
 
   static void detail_check(const char* what, std::size_t got, std::size_t expected) {
     miqd::detail::check_size(what, got, expected);
@@ -492,66 +491,50 @@ std::vector<std::size_t> BasicArchive<T>::nearest(std::span<const float> descrip
 
 template <Tessellation T>
 void BasicArchive<T>::write(std::ostream& os) const {
-  detail::BinaryWriter w(os);
-  w.bytes(kMagic, sizeof kMagic);
-  w.value(format_version);
-  w.value(static_cast<std::uint32_t>(T::kind_tag));
-  w.u64(solution_size_);
+  io::RecordWriter w("archive", format_version);
+  w.put(static_cast<std::uint32_t>(T::kind_tag));
+  w.put<std::uint64_t>(solution_size_);
   tess_.write(w);
-  w.checksum();
-  w.u64(occupied_.size());
+  w.put<std::uint64_t>(occupied_.size());
   for (const std::size_t c : occupied_) {
-    w.u64(c);
-    w.value(fitness_[c]);
-    w.values(descriptor(c));
-    w.values(solution(c));
+    w.put<std::uint64_t>(c);
+    w.put(fitness_[c]);
+    w.put_array(descriptor(c));
+    w.put_array(solution(c));
   }
-  w.checksum();
+  w.write(os);
 }
 
 template <Tessellation T>
 BasicArchive<T> BasicArchive<T>::read(std::istream& is) {
-  detail::BinaryReader r(is);
-  char magic[sizeof kMagic];
-  r.bytes(magic, sizeof magic, "the magic");
-  if (std::memcmp(magic, kMagic, sizeof kMagic) != 0) {
-    throw FormatError("archive file: bad magic (not a miqd archive)");
-  }
-  const auto version = r.value<std::uint32_t>("the version");
-  if (version != format_version) {
-    throw FormatError("archive file: unsupported format version " + std::to_string(version) +
-                      " (this build reads " + std::to_string(format_version) + ")");
-  }
-  const auto kind = r.value<std::uint32_t>("the kind");
+  io::RecordReader r = io::read_record(is, "archive", format_version);
+  const auto kind = r.get<std::uint32_t>();
   if (kind != T::kind_tag) {
-    throw FormatError("archive file: tessellation kind " + std::to_string(kind) +
-                      " does not match the requested kind " + std::to_string(T::kind_tag));
+    throw r.error("tessellation kind " + std::to_string(kind) + " does not match the requested kind " +
+                  std::to_string(T::kind_tag));
   }
-  const std::size_t solution_size = r.u64("solution size", std::uint64_t{1} << 32);
+  const std::size_t solution_size = r.get_size("solution size", std::uint64_t{1} << 32);
   T tess = T::read(r);
-  r.checksum("header");
   BasicArchive out = [&] {
     try {
       return BasicArchive(std::move(tess), solution_size);
     } catch (const ConfigError& e) {
-      throw FormatError(std::string("archive file: ") + e.what());
+      throw r.error(e.what());
     }
   }();
-  const std::size_t n = r.u64("number of elites", out.capacity());
+  const std::size_t n = r.get_size("number of elites", out.capacity());
   std::vector<float> desc(out.dims_);
   for (std::size_t i = 0; i < n; ++i) {
-    const std::size_t c = r.u64("cell index", out.capacity() - 1);
-    if (out.mask_[c] != 0) {
-      throw FormatError("archive file: cell " + std::to_string(c) + " stored twice");
-    }
-    const auto f = r.value<double>("fitness");
-    r.values(std::span<float>(desc), "descriptor");
+    const std::size_t c = r.get_size("cell index", out.capacity() - 1);
+    if (out.mask_[c] != 0) throw r.error("cell " + std::to_string(c) + " stored twice");
+    const auto f = r.get<double>();
+    r.get_array(std::span<float>(desc));
     float* sol = out.solutions_.data() + c * out.solution_size_;
-    r.values(std::span<float>(sol, out.solution_size_), "solution");
-    if (!std::isfinite(f)) throw FormatError("archive file: non-finite fitness stored");
+    r.get_array(std::span<float>(sol, out.solution_size_));
+    if (!std::isfinite(f)) throw r.error("non-finite fitness stored for cell " + std::to_string(c));
     out.set_elite(c, f, desc.data());
   }
-  r.checksum("elites");
+  r.expect_end();
   return out;
 }
 

@@ -18,7 +18,7 @@
 #include <vector>
 
 #include <miqd/archive/basic_archive.hpp>
-#include <miqd/archive/detail/binary_io.hpp>
+#include <miqd/io/binary.hpp>
 #include <miqd/core/error.hpp>
 #include <miqd/core/rng.hpp>
 
@@ -191,38 +191,37 @@ class CvtTessellation {
            a.p_.lower == o.p_.lower && a.p_.upper == o.p_.upper && a.centroids_ == o.centroids_;
   }
 
-  /// Writes the parameters and centroids (archive files). @param w the writer.
-  void write(detail::BinaryWriter& w) const {
-    w.u64(p_.num_cells);
-    w.u64(p_.dims);
-    w.u64(p_.num_samples);
-    w.u64(p_.kmeans_iterations);
-    w.value(p_.seed);
-    w.values(std::span<const double>(p_.lower));
-    w.values(std::span<const double>(p_.upper));
-    w.values(std::span<const float>(centroids_));
+  /// Writes the parameters and centroids (archive records). @param w the writer.
+  void write(io::BinaryWriter& w) const {
+    w.put<std::uint64_t>(p_.num_cells);
+    w.put<std::uint64_t>(p_.dims);
+    w.put<std::uint64_t>(p_.num_samples);
+    w.put<std::uint64_t>(p_.kmeans_iterations);
+    w.put<std::uint64_t>(p_.seed);
+    w.put_array(std::span<const double>(p_.lower));
+    w.put_array(std::span<const double>(p_.upper));
+    w.put_array(std::span<const float>(centroids_));
   }
 
   /// Reads what write() wrote, without rerunning k-means. @param r the reader.
-  static CvtTessellation read(detail::BinaryReader& r) {
+  static CvtTessellation read(io::BinaryReader& r) {
     CvtTessellation t;
-    t.p_.num_cells = r.u64("cvt number of cells", std::uint64_t{1} << 32);
-    t.p_.dims = r.u64("cvt dimension", 1024);
-    t.p_.num_samples = r.u64("cvt number of samples", std::uint64_t{1} << 40);
-    t.p_.kmeans_iterations = r.u64("cvt iterations", std::uint64_t{1} << 40);
-    t.p_.seed = r.value<std::uint64_t>("cvt seed");
-    t.p_.lower.resize(t.p_.dims);
-    t.p_.upper.resize(t.p_.dims);
-    r.values(std::span<double>(t.p_.lower), "cvt lower bounds");
-    r.values(std::span<double>(t.p_.upper), "cvt upper bounds");
-    r.values_growing(t.centroids_, t.p_.num_cells * t.p_.dims, "cvt centroids");
+    t.p_.num_cells = r.get_size("cvt number of cells", std::uint64_t{1} << 32);
+    t.p_.dims = r.get_size("cvt dimension", 1024);
+    t.p_.num_samples = r.get_size("cvt number of samples", std::uint64_t{1} << 40);
+    t.p_.kmeans_iterations = r.get_size("cvt iterations", std::uint64_t{1} << 40);
+    t.p_.seed = r.get<std::uint64_t>();
+    t.p_.lower = r.get_values<double>(t.p_.dims);
+    t.p_.upper = r.get_values<double>(t.p_.dims);
+    // The centroids must be in the payload: checked before they are allocated.
+    t.centroids_ = r.get_values<float>(std::uint64_t{t.p_.num_cells} * t.p_.dims);
     try {
       t.validate();
     } catch (const ConfigError& e) {
-      throw FormatError(std::string("archive file: invalid cvt: ") + e.what());
+      throw r.error(std::string("invalid cvt: ") + e.what());
     }
     for (float c : t.centroids_) {
-      if (!std::isfinite(c)) throw FormatError("archive file: non-finite cvt centroid");
+      if (!std::isfinite(c)) throw r.error("non-finite cvt centroid");
     }
     t.build_soa();
     return t;

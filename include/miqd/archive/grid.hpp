@@ -14,7 +14,7 @@
 #include <vector>
 
 #include <miqd/archive/basic_archive.hpp>
-#include <miqd/archive/detail/binary_io.hpp>
+#include <miqd/io/binary.hpp>
 #include <miqd/core/error.hpp>
 
 namespace miqd::archive {
@@ -160,29 +160,29 @@ class GridTessellation {
            a.p_.upper == o.p_.upper;
   }
 
-  /// Writes the grid's parameters (archive files). @param w the writer.
-  void write(detail::BinaryWriter& w) const {
-    w.u64(dims());
+  /// Writes the grid's parameters (archive records). @param w the writer.
+  void write(io::BinaryWriter& w) const {
+    w.put<std::uint64_t>(dims());
     for (std::size_t k = 0; k < dims(); ++k) {
-      w.u64(p_.cells_per_dim[k]);
-      w.value(p_.lower[k]);
-      w.value(p_.upper[k]);
+      w.put<std::uint64_t>(p_.cells_per_dim[k]);
+      w.put(p_.lower[k]);
+      w.put(p_.upper[k]);
     }
   }
 
   /// Reads parameters written by write(). @param r the reader.
-  static GridTessellation read(detail::BinaryReader& r) {
+  static GridTessellation read(io::BinaryReader& r) {
     GridParams p;
-    const std::size_t d = r.u64("grid dimension", 1024);
+    const std::size_t d = r.get_size("grid dimension", 1024);
     for (std::size_t k = 0; k < d; ++k) {
-      p.cells_per_dim.push_back(r.u64("grid cells per dimension", std::uint64_t{1} << 32));
-      p.lower.push_back(r.value<double>("grid lower bound"));
-      p.upper.push_back(r.value<double>("grid upper bound"));
+      p.cells_per_dim.push_back(r.get_size("grid cells per dimension", std::uint64_t{1} << 32));
+      p.lower.push_back(r.get<double>());
+      p.upper.push_back(r.get<double>());
     }
     try {
       return GridTessellation(std::move(p));
     } catch (const ConfigError& e) {
-      throw FormatError(std::string("archive file: invalid grid: ") + e.what());
+      throw r.error(std::string("invalid grid: ") + e.what());
     }
   }
 

@@ -15,7 +15,6 @@
 #include <optional>
 #include <ostream>
 #include <span>
-#include <sstream>
 #include <string>
 #include <type_traits>
 #include <utility>
@@ -27,7 +26,7 @@
 #include <miqd/core/error.hpp>
 #include <miqd/core/rng.hpp>
 #include <miqd/intrinsic/detail/common.hpp>
-#include <miqd/io/binary.hpp>
+#include <miqd/io/record.hpp>
 #include <miqd/nn/activation.hpp>
 #include <miqd/nn/adam.hpp>
 #include <miqd/nn/clip.hpp>
@@ -383,12 +382,12 @@ class Mine {
 
   /**
    * @brief Writes the estimator (hyper-parameters, network, Adam state, running mean and
-   * step count) as one checksummed record.
+   * step count): an `intrinsic.mine` record, then the network's and the optimiser's records.
    * @param os binary output stream.
    * @throws FormatError when the stream fails.
    */
   void save(std::ostream& os) const {
-    io::BinaryWriter w;
+    io::RecordWriter w("intrinsic.mine", 1);
     w.put<std::uint32_t>(sizeof(T));
     w.put<std::uint64_t>(x_size_);
     w.put<std::uint64_t>(z_size_);
@@ -401,14 +400,9 @@ class Mine {
     w.put(has_mean_);
     w.put(log_mean_);
     w.put<std::uint64_t>(steps_);
-    std::ostringstream nested(std::ios::binary);
-    nn::save(nested, net_);
-    nn::save(nested, adam_);
-    const std::string bytes = nested.str();
-    w.put_vector(std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(bytes.data()),
-                                               bytes.size()));
-    intrinsic::detail::write_record(os, intrinsic::detail::kind_mine, w.bytes(),
-                                    "intrinsic::Mine::save");
+    w.write(os);
+    nn::save(os, net_);
+    nn::save(os, adam_);
   }
 
   /**
@@ -419,10 +413,8 @@ class Mine {
    *         unchanged.
    */
   void load(std::istream& is) {
-    const std::string who = "intrinsic::Mine::load";
-    auto fail = [&who](const std::string& what) { throw FormatError(who + ": " + what); };
-    const auto payload = intrinsic::detail::read_record(is, intrinsic::detail::kind_mine, who);
-    io::BinaryReader r(payload, who);
+    io::RecordReader r = io::read_record(is, "intrinsic.mine", 1);
+    auto fail = [&r](const std::string& what) { throw r.error(what); };
     if (r.get<std::uint32_t>() != sizeof(T)) fail("stored with another scalar type");
     const auto xs = static_cast<std::size_t>(r.get<std::uint64_t>());
     const auto zs = static_cast<std::size_t>(r.get<std::uint64_t>());
@@ -438,14 +430,11 @@ class Mine {
     const bool has_mean = r.get<bool>();
     const double log_mean = r.get<double>();
     const auto steps = r.get<std::uint64_t>();
-    const auto nested_bytes = r.get_vector<std::uint8_t>();
     r.expect_end();
     try {
       Mine restored(xs, zs, p, 0);
-      std::istringstream nested(std::string(nested_bytes.begin(), nested_bytes.end()),
-                                std::ios::binary);
-      nn::load(nested, restored.net_);
-      nn::load(nested, restored.adam_);
+      nn::load(is, restored.net_);
+      nn::load(is, restored.adam_);
       restored.has_mean_ = has_mean;
       restored.log_mean_ = log_mean;
       restored.steps_ = steps;

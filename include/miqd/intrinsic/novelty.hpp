@@ -24,7 +24,7 @@
 #include <miqd/core/error.hpp>
 #include <miqd/intrinsic/bd_distance.hpp>
 #include <miqd/intrinsic/detail/common.hpp>
-#include <miqd/io/binary.hpp>
+#include <miqd/io/record.hpp>
 #include <miqd/rl/replay_buffer.hpp>
 
 namespace miqd::intrinsic {
@@ -209,30 +209,28 @@ class Novelty {
   }
 
   /**
-   * @brief Writes the archive and its hyper-parameters as one checksummed record.
+   * @brief Writes the archive and its hyper-parameters as one `intrinsic.novelty` record (miqd/io/record.hpp).
    * @param os binary output stream.
    * @throws FormatError when the stream fails.
    */
   void save(std::ostream& os) const {
-    // Written with the push_back helpers (the layout io::BinaryReader reads back).
-    std::vector<std::uint8_t> w;
-    w.reserve(64 + size_ * dim_ * sizeof(T));
-    detail::put_u32(w, sizeof(T));
-    detail::put_u64(w, dim_);
-    detail::put_u64(w, params_.k);
-    detail::put_u64(w, params_.capacity);
-    detail::put_f64(w, params_.threshold);
-    detail::put_f64(w, params_.scale);
-    w.push_back(static_cast<std::uint8_t>(params_.source));
-    detail::put_u64(w, size_);
-    detail::put_u64(w, head_);
+    io::RecordWriter w("intrinsic.novelty", 1);
+    w.put<std::uint32_t>(sizeof(T));
+    w.put<std::uint64_t>(dim_);
+    w.put<std::uint64_t>(params_.k);
+    w.put<std::uint64_t>(params_.capacity);
+    w.put(params_.threshold);
+    w.put(params_.scale);
+    w.put(static_cast<std::uint8_t>(params_.source));
+    w.put<std::uint64_t>(size_);
+    w.put<std::uint64_t>(head_);
     // Slot by slot (descriptor-major), whatever the in-memory layout.
     for (std::size_t e = 0; e < size_; ++e) {
       for (std::size_t c = 0; c < dim_; ++c) {
-        detail::put_scalar(w, entries_(static_cast<Eigen::Index>(e), static_cast<Eigen::Index>(c)));
+        w.put(entries_(static_cast<Eigen::Index>(e), static_cast<Eigen::Index>(c)));
       }
     }
-    detail::write_record(os, detail::kind_novelty, w, "intrinsic::Novelty::save");
+    w.write(os);
   }
 
   /**
@@ -242,10 +240,8 @@ class Novelty {
    *         unchanged.
    */
   void load(std::istream& is) {
-    const std::string who = "intrinsic::Novelty::load";
-    const auto payload = detail::read_record(is, detail::kind_novelty, who);
-    io::BinaryReader r(payload, who);
-    auto fail = [&who](const std::string& what) { throw FormatError(who + ": " + what); };
+    io::RecordReader r = io::read_record(is, "intrinsic.novelty", 1);
+    auto fail = [&r](const std::string& what) { throw r.error(what); };
     if (r.get<std::uint32_t>() != sizeof(T)) fail("stored with another scalar type");
     const auto dim = static_cast<std::size_t>(r.get<std::uint64_t>());
     params_type p;
@@ -267,7 +263,7 @@ class Novelty {
       try {
         return Novelty(dim, p);
       } catch (const ConfigError& e) {
-        throw FormatError(who + ": invalid stored hyper-parameters: " + e.what());
+        throw r.error(std::string("invalid stored hyper-parameters: ") + e.what());
       }
     }();
     matrix_type used(static_cast<Eigen::Index>(dim), static_cast<Eigen::Index>(size));

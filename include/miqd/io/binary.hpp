@@ -69,6 +69,13 @@ T load_le(const std::uint8_t* in) noexcept {
   return v;
 }
 
+/// Types whose in-memory bytes are their stored bytes on this host, so arrays of them are
+/// copied whole: little-endian arithmetic types other than bool (whose stored byte is
+/// checked on reading).
+template <class T>
+inline constexpr bool stored_as_is =
+    std::endian::native == std::endian::little && std::is_arithmetic_v<T> && !std::is_same_v<T, bool>;
+
 }  // namespace detail
 
 /**
@@ -112,8 +119,15 @@ class BinaryWriter {
    */
   template <BinaryScalar T>
   void put_array(std::span<const T> values) {
-    bytes_.reserve(bytes_.size() + values.size() * sizeof(T));
-    for (const T& v : values) put(v);
+    if constexpr (detail::stored_as_is<T>) {
+      // The host's bytes are the stored ones: one copy (networks and buffers are large).
+      const std::size_t at = bytes_.size();
+      bytes_.resize(at + values.size_bytes());
+      if (!values.empty()) std::memcpy(bytes_.data() + at, values.data(), values.size_bytes());
+    } else {
+      bytes_.reserve(bytes_.size() + values.size() * sizeof(T));
+      for (const T& v : values) put(v);
+    }
   }
 
   /**
@@ -219,7 +233,12 @@ class BinaryReader {
   template <BinaryScalar T>
   void get_array(std::span<T> out) {
     need_elements(out.size(), sizeof(T));
-    for (T& v : out) v = get<T>();
+    if constexpr (detail::stored_as_is<T>) {
+      if (!out.empty()) std::memcpy(out.data(), bytes_.data() + pos_, out.size_bytes());
+      pos_ += out.size_bytes();
+    } else {
+      for (T& v : out) v = get<T>();
+    }
   }
 
   /**
@@ -233,7 +252,7 @@ class BinaryReader {
     const std::uint64_t n = get<std::uint64_t>();
     need_elements(n, sizeof(T));
     std::vector<T> v(static_cast<std::size_t>(n));
-    for (T& x : v) x = get<T>();
+    get_array(std::span<T>(v));
     return v;
   }
 
@@ -278,6 +297,43 @@ class BinaryReader {
     pos_ += n;
     return s;
   }
+
+  /**
+   * @brief Reads a 64-bit count and checks it against a bound, so that a damaged count
+   * cannot make its reader allocate absurd amounts of memory.
+   * @param what   the count's name, for the error message.
+   * @param limit  the largest accepted value.
+   * @return the count.
+   * @throws miqd::FormatError naming `what` when the count exceeds `limit`.
+   */
+  std::size_t get_size(const char* what, std::uint64_t limit) {
+    const auto v = get<std::uint64_t>();
+    if (v > limit) fail(std::string(what) + " = " + std::to_string(v) + " exceeds the limit " + std::to_string(limit));
+    return static_cast<std::size_t>(v);
+  }
+
+  /**
+   * @brief Reads `n` elements written without a count into a new vector; the bytes are
+   * checked to be there before the vector is allocated.
+   * @tparam T a miqd::io::BinaryScalar.
+   * @param n how many.
+   * @return the elements.
+   * @throws miqd::FormatError when too few bytes are left.
+   */
+  template <BinaryScalar T>
+  std::vector<T> get_values(std::uint64_t n) {
+    need_elements(n, sizeof(T));
+    std::vector<T> v(static_cast<std::size_t>(n));
+    get_array(std::span<T>(v));
+    return v;
+  }
+
+  /**
+   * @brief A FormatError whose message names this payload, for the caller's own checks.
+   * @param what what is wrong.
+   * @return the error, to throw.
+   */
+  [[nodiscard]] FormatError error(const std::string& what) const { return FormatError(context_ + ": " + what); }
 
   /// @brief Bytes not read yet.
   std::size_t remaining() const noexcept { return bytes_.size() - pos_; }

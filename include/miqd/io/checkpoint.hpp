@@ -1,23 +1,21 @@
 /**
  * @file
- * @brief Checkpoints: a checksummed container of named binary sections, written atomically.
+ * @brief Checkpoints: named binary sections in one file of miqd records, written atomically.
  *
  * A run saves everything it needs to resume (configuration, archive, random streams,
  * networks, replay buffer, iteration counter, ...) as named sections, each an opaque byte
- * payload usually produced with miqd::io::BinaryWriter. The container adds what makes
- * resuming safe: a magic number and format version (so a foreign or future file is refused
- * with a clear message), the total size (so truncation is detected before anything is
- * parsed) and a CRC-32 over everything (so a flipped bit is detected).
+ * payload usually produced with miqd::io::BinaryWriter. The file is a sequence of
+ * miqd::io records (miqd/io/record.hpp: magic, name, version, length, payload, CRC-32):
  *
- * File layout, format version 1 (all integers little-endian):
- * | offset | size | content                                                   |
- * |--------|------|-----------------------------------------------------------|
- * | 0      | 8    | magic `MIQDCKPT`                                          |
- * | 8      | 4    | format version (1)                                        |
- * | 12     | 4    | number of sections                                        |
- * | 16     | 8    | total file size in bytes, trailer included                |
- * | 24     | ...  | per section: u16 name length, name, u64 payload length, payload |
- * | end-4  | 4    | CRC-32 (PNG/zlib variant) of every byte before it         |
+ * | record | payload |
+ * |---|---|
+ * | `checkpoint`, version 2 | u32 number of sections; per section its name (u64 length, bytes) and its payload size (u64) |
+ * | one per section, named as the section, version 1 | the section's payload |
+ *
+ * So a foreign or future file is refused by the first record's magic or version, a file cut
+ * short is detected from the table before any section is parsed (the message names the
+ * first section that is missing or incomplete), and a flipped bit fails the CRC-32 of the
+ * record that holds it (the message names the section).
  *
  * write_checkpoint() goes through miqd::io::write_file_atomic(): a crash at any moment
  * leaves either the old or the new checkpoint complete at the path, and the previous one
@@ -28,8 +26,8 @@
 
 #include <miqd/core/error.hpp>
 #include <miqd/io/binary.hpp>
-#include <miqd/io/checksum.hpp>
 #include <miqd/io/file.hpp>
+#include <miqd/io/record.hpp>
 
 #include <algorithm>
 #include <cstddef>
@@ -44,11 +42,11 @@
 namespace miqd::io {
 
 /// @brief The checkpoint format version this build writes and reads.
-inline constexpr std::uint32_t checkpoint_version = 1;
+inline constexpr std::uint32_t checkpoint_version = 2;
 
 /// @brief One named payload of a checkpoint.
 struct CheckpointSection {
-  std::string name{};                   ///< unique within the checkpoint, 1..65535 bytes
+  std::string name{};                   ///< unique within the checkpoint, 1..255 bytes
   std::vector<std::uint8_t> payload{};  ///< opaque content, usually from a BinaryWriter
 
   /// @brief Equality of name and payload.
@@ -76,13 +74,13 @@ class Checkpoint {
  public:
   /**
    * @brief Adds a section, or replaces the payload of the section with that name.
-   * @param name     1..65535 bytes.
+   * @param name     1..255 bytes.
    * @param payload  the content.
    * @throws miqd::ConfigError when the name is empty or too long.
    */
   void set(std::string name, std::vector<std::uint8_t> payload) {
-    if (name.empty() || name.size() > 0xFFFF)
-      throw ConfigError("Checkpoint: section name must have 1..65535 bytes, got " + std::to_string(name.size()));
+    if (name.empty() || name.size() > detail::record_max_name)
+      throw ConfigError("Checkpoint: section name must have 1..255 bytes, got " + std::to_string(name.size()));
     for (auto& s : sections_) {
       if (s.name == name) {
         s.payload = std::move(payload);
@@ -133,8 +131,11 @@ class Checkpoint {
 };
 
 namespace detail {
-inline constexpr char checkpoint_magic[8] = {'M', 'I', 'Q', 'D', 'C', 'K', 'P', 'T'};
-inline constexpr std::size_t checkpoint_header = 24;
+/// The version of each section's record (the payload is opaque to the container).
+inline constexpr std::uint32_t section_version = 1;
+/// Bytes of a framed record with this name and payload size (magic, name length, name,
+/// version, payload length, payload, CRC-32).
+inline std::uint64_t record_size(std::size_t name, std::uint64_t payload) { return 8 + 2 + name + 4 + 8 + payload + 4; }
 }  // namespace detail
 
 /**
@@ -143,21 +144,20 @@ inline constexpr std::size_t checkpoint_header = 24;
  * @return the complete file content.
  */
 inline std::vector<std::uint8_t> encode_checkpoint(const Checkpoint& checkpoint) {
-  BinaryWriter w;
-  w.put_bytes(std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(detail::checkpoint_magic), 8));
-  w.put<std::uint32_t>(checkpoint_version);
-  w.put<std::uint32_t>(static_cast<std::uint32_t>(checkpoint.sections().size()));
-  std::uint64_t total = detail::checkpoint_header + 4;
-  for (const auto& s : checkpoint.sections()) total += 2 + s.name.size() + 8 + s.payload.size();
-  w.put<std::uint64_t>(total);
+  RecordWriter table("checkpoint", checkpoint_version);
+  table.put<std::uint32_t>(static_cast<std::uint32_t>(checkpoint.sections().size()));
   for (const auto& s : checkpoint.sections()) {
-    w.put<std::uint16_t>(static_cast<std::uint16_t>(s.name.size()));
-    w.put_bytes(std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(s.name.data()), s.name.size()));
-    w.put<std::uint64_t>(s.payload.size());
-    w.put_bytes(s.payload);
+    table.put_string(s.name);
+    table.put<std::uint64_t>(s.payload.size());
   }
-  w.put<std::uint32_t>(crc32(w.bytes()));
-  return w.take();
+  std::vector<std::uint8_t> out = table.framed();
+  for (const auto& s : checkpoint.sections()) {
+    RecordWriter w(s.name, detail::section_version);
+    w.put_bytes(s.payload);
+    const auto framed = w.framed();
+    out.insert(out.end(), framed.begin(), framed.end());
+  }
+  return out;
 }
 
 namespace detail {
@@ -165,60 +165,74 @@ namespace detail {
 /// only verifies a file does not copy its payloads).
 inline void decode_checkpoint_into(std::span<const std::uint8_t> bytes, const std::string& name, Checkpoint* out) {
   auto fail = [&](const std::string& what) { return FormatError(name + ": " + what); };
-  const std::size_t min_size = checkpoint_header + 4;
-  if (bytes.size() >= 8 && !std::equal(bytes.begin(), bytes.begin() + 8, checkpoint_magic))
-    throw fail("bad magic (not a miqd checkpoint)");
-  if (bytes.size() < min_size)
-    throw fail("truncated (" + std::to_string(bytes.size()) + " bytes; a checkpoint has at least " +
-               std::to_string(min_size) + ")");
-  BinaryReader header(bytes.subspan(8, 16), name);
-  const auto version = header.get<std::uint32_t>();
-  const auto count = header.get<std::uint32_t>();
-  const auto total = header.get<std::uint64_t>();
-  if (version != checkpoint_version)
-    throw fail("unknown format version " + std::to_string(version) + " (this build reads version " +
-               std::to_string(checkpoint_version) + ")");
-  if (total > bytes.size())
-    throw fail("truncated (" + std::to_string(bytes.size()) + " bytes; the header says " + std::to_string(total) + ")");
-  if (total < bytes.size())
-    throw fail("size mismatch (" + std::to_string(bytes.size()) + " bytes; the header says " + std::to_string(total) +
-               ": trailing data)");
-  const auto body = bytes.first(bytes.size() - 4);
-  const std::uint32_t stored = BinaryReader(bytes.last(4)).get<std::uint32_t>();
-  const std::uint32_t actual = crc32(body);
-  if (stored != actual) throw fail("checksum mismatch (corrupt data: CRC-32 stored " + std::to_string(stored) +
-                                   ", computed " + std::to_string(actual) + ")");
-  std::vector<std::string> seen;
-  BinaryReader r(body.subspan(checkpoint_header), name + ": section table");
-  for (std::uint32_t i = 0; i < count; ++i) {
-    const auto name_len = r.get<std::uint16_t>();
-    const auto raw_name = r.get_bytes(name_len);
-    std::string section(reinterpret_cast<const char*>(raw_name.data()), raw_name.size());
-    const auto len = r.get<std::uint64_t>();
-    if (len > r.remaining()) throw fail("corrupt section table (section '" + section + "' runs past the end)");
-    const auto payload = r.get_bytes(static_cast<std::size_t>(len));
-    if (section.empty()) throw fail("corrupt section table (a section has an empty name)");
-    if (std::find(seen.begin(), seen.end(), section) != seen.end())
-      throw fail("duplicate section '" + section + "'");
-    seen.push_back(section);
-    if (out != nullptr) out->set(std::move(section), std::vector<std::uint8_t>(payload.begin(), payload.end()));
+  const std::size_t file_size = bytes.size();
+  std::span<const std::uint8_t> rest = bytes;
+  struct Entry {
+    std::string name;
+    std::uint64_t size;
+  };
+  std::vector<Entry> entries;
+  try {
+    RecordReader table = read_record(rest, "checkpoint", checkpoint_version);
+    const auto count = table.get<std::uint32_t>();
+    // Each entry takes at least 17 bytes: checked before the table is reserved.
+    if (count > table.remaining() / 17) throw table.error("corrupt section table: " + std::to_string(count) + " sections");
+    for (std::uint32_t i = 0; i < count; ++i) {
+      std::string section = table.get_string();
+      const auto size = table.get<std::uint64_t>();
+      if (section.empty() || section.size() > record_max_name)
+        throw table.error("corrupt section table: a section name of " + std::to_string(section.size()) + " bytes");
+      for (const auto& e : entries)
+        if (e.name == section) throw table.error("duplicate section '" + section + "'");
+      entries.push_back({std::move(section), size});
+    }
+    table.expect_end();
+  } catch (const FormatError& e) {
+    throw fail(e.what());
   }
-  r.expect_end();
+  // The table says how long the file is: a cut is named by the first section it hits.
+  std::uint64_t expected = file_size - rest.size();
+  for (const auto& e : entries) {
+    if (e.size > (std::uint64_t{1} << 48)) throw fail("corrupt section table: section '" + e.name + "' of " + std::to_string(e.size) + " bytes");
+    const std::uint64_t end = expected + record_size(e.name.size(), e.size);
+    if (end > file_size)
+      throw fail("truncated: " + std::to_string(file_size) + " bytes, and section '" + e.name + "' needs bytes " +
+                 std::to_string(expected) + ".." + std::to_string(end) + " (the file was cut short)");
+    expected = end;
+  }
+  if (expected < file_size)
+    throw fail("size mismatch: " + std::to_string(file_size) + " bytes, the section table accounts for " +
+               std::to_string(expected) + " (trailing data)");
+  for (const auto& e : entries) {
+    std::vector<std::uint8_t> payload;
+    try {
+      RecordReader r = read_record(rest, e.name, section_version);
+      if (r.remaining() != e.size) throw r.error("holds " + std::to_string(r.remaining()) + " bytes, the table says " + std::to_string(e.size));
+      if (out != nullptr) payload.assign(r.payload().begin(), r.payload().end());
+    } catch (const FormatError& err) {
+      // The record is the section: say "section 'x': ..." once, not "record 'x'" too.
+      std::string what = err.what();
+      const std::string prefix = "record '" + e.name + "': ";
+      if (what.rfind(prefix, 0) == 0) what.erase(0, prefix.size());
+      throw fail("section '" + e.name + "': " + what);
+    }
+    if (out != nullptr) out->set(e.name, std::move(payload));
+  }
 }
 }  // namespace detail
 
 /**
  * @brief Parses and validates checkpoint bytes.
  *
- * Checks, in order: magic, minimum size, format version, declared size against the actual
- * size, CRC-32, then the section table.
+ * Checks, in order: the table record (magic, name, version, CRC-32), the file size the
+ * table implies, then each section's record.
  *
  * @param bytes  the file content.
  * @param name   how the data is named in error messages (the file name).
  * @return the sections.
  * @throws miqd::FormatError "<name>: <defect>", the defect being one of: bad magic,
- *         truncated, unknown format version, size mismatch, checksum mismatch, corrupt
- *         section table, duplicate section.
+ *         truncated, another version, size mismatch, checksum mismatch (naming the
+ *         section), corrupt section table, duplicate section.
  */
 inline Checkpoint decode_checkpoint(std::span<const std::uint8_t> bytes, const std::string& name = "checkpoint") {
   Checkpoint ck;

@@ -1,16 +1,12 @@
 /**
  * @file
- * @brief CRC-32 and Adler-32 checksums, as used by PNG, zlib and miqd checkpoints.
+ * @brief CRC-32, the one checksum of miqd's records and checkpoints.
  *
- * Both are defined by their standards and are reproduced bit-exactly here, so that files
- * written by miqd are read by any PNG viewer and the checkpoint checksum is well specified:
- * - CRC-32: ISO 3309 / ITU-T V.42, reflected polynomial 0xEDB88320, initial value and final
- *   XOR 0xFFFFFFFF (the variant in PNG, zlib, gzip and Ethernet; see RFC 1952 section 8 and
- *   the PNG specification, annex D).
- * - Adler-32: RFC 1950 section 9, modulus 65521.
- *
- * Both functions can be fed in pieces: pass the value returned for the first piece as the
- * running value for the next.
+ * The standard CRC-32 (ISO 3309 / ITU-T V.42, reflected polynomial 0xEDB88320, initial
+ * value and final XOR 0xFFFFFFFF: the variant of zlib, gzip, PNG and Ethernet; see RFC 1952
+ * section 8), so a record's checksum can be checked by any tool (Python's `zlib.crc32`).
+ * It can be fed in pieces: pass the value returned for the first piece as the running value
+ * for the next.
  */
 #pragma once
 
@@ -87,45 +83,6 @@ inline std::uint32_t crc32(std::string_view text, std::uint32_t crc = 0) noexcep
   return crc32(std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(text.data()),
                                               text.size()),
                crc);
-}
-
-/**
- * @brief Adler-32 (RFC 1950) of a byte range, optionally continuing a running value.
- *
- * @param data   the bytes to checksum.
- * @param adler  the Adler-32 of the bytes before `data` (1 for a fresh start, which is the
- *               default: the empty string has Adler-32 equal to 1).
- * @return the Adler-32 of the concatenation of the earlier bytes and `data`.
- */
-inline std::uint32_t adler32(std::span<const std::uint8_t> data, std::uint32_t adler = 1) noexcept {
-  constexpr std::uint32_t mod = 65521U;
-  std::uint32_t a = adler & 0xFFFFU;
-  std::uint32_t b = adler >> 16;
-  // 5552 is the largest block for which the sums cannot overflow 32 bits before the
-  // modulus is taken (RFC 1950 reference code, NMAX); it saves a division per byte.
-  std::size_t i = 0;
-  while (i < data.size()) {
-    const std::size_t end = (data.size() - i > 5552) ? i + 5552 : data.size();
-    for (; i < end; ++i) {
-      a += data[i];
-      b += a;
-    }
-    a %= mod;
-    b %= mod;
-  }
-  return (b << 16) | a;
-}
-
-/**
- * @brief Adler-32 of the bytes of a string (convenience overload).
- * @param text   the characters, taken as bytes.
- * @param adler  the running value (1 for a fresh start).
- * @return the Adler-32 of the concatenation.
- */
-inline std::uint32_t adler32(std::string_view text, std::uint32_t adler = 1) noexcept {
-  return adler32(std::span<const std::uint8_t>(
-                     reinterpret_cast<const std::uint8_t*>(text.data()), text.size()),
-                 adler);
 }
 
 }  // namespace miqd::io

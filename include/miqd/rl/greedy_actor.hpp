@@ -26,7 +26,7 @@
 #include <miqd/nn/layout.hpp>
 #include <miqd/nn/mlp.hpp>
 #include <miqd/nn/serialize.hpp>
-#include <miqd/rl/detail/binary_io.hpp>
+#include <miqd/io/record.hpp>
 #include <miqd/nn/team.hpp>
 #include <miqd/nn/adam.hpp>
 #include <miqd/rl/detail/team_actor.hpp>
@@ -159,17 +159,17 @@ class GreedyTeamActor {
   }
 
   /**
-   * @brief Writes the current and target teams and the Adam state (checksummed).
+   * @brief Writes the current and target teams (an `rl.greedy_team_actor` record) and the
+   * Adam state.
    * @param os binary output stream.
    * @throws FormatError when the stream fails.
    */
   void save(std::ostream& os) const {
-    detail::Writer w(os);
-    w.bytes(kMagic.data(), kMagic.size());
-    w.u64(num_parameters());
-    w.bytes(params_vec_.data(), sizeof(T) * num_parameters());
-    w.bytes(target_.data(), sizeof(T) * num_parameters());
-    w.finish("GreedyTeamActor::save");
+    io::RecordWriter w("rl.greedy_team_actor", 1);
+    w.put<std::uint64_t>(num_parameters());
+    w.put_array(std::span<const T>(params_vec_.data(), num_parameters()));
+    w.put_array(std::span<const T>(target_.data(), num_parameters()));
+    w.write(os);
     nn::save(os, adam_);
   }
 
@@ -180,19 +180,16 @@ class GreedyTeamActor {
    * @throws DimensionError when the stored team has another size.
    */
   void load(std::istream& is) {
-    detail::Reader r(is, "GreedyTeamActor::load");
-    std::array<char, 8> magic{};
-    r.bytes(magic.data(), magic.size());
-    if (magic != kMagic) throw FormatError("GreedyTeamActor::load: not a greedy actor record");
-    const auto n = r.u64();
+    io::RecordReader r = io::read_record(is, "rl.greedy_team_actor", 1);
+    const auto n = r.get<std::uint64_t>();
     if (n != num_parameters()) {
-      throw DimensionError("GreedyTeamActor::load: stored team has " + std::to_string(n) +
+      throw DimensionError("record 'rl.greedy_team_actor': stored team has " + std::to_string(n) +
                            " parameters, this one " + std::to_string(num_parameters()));
     }
     VectorX<T> current(static_cast<Eigen::Index>(n)), target(static_cast<Eigen::Index>(n));
-    r.bytes(current.data(), sizeof(T) * n);
-    r.bytes(target.data(), sizeof(T) * n);
-    r.finish();
+    r.get_array(std::span<T>(current.data(), n));
+    r.get_array(std::span<T>(target.data(), n));
+    r.expect_end();
     nn::Adam<T> adam = adam_;
     nn::load(is, adam);
     // Copy into the existing buffers: the actor views keep pointing at them.
@@ -234,7 +231,6 @@ class GreedyTeamActor {
     return mspan(v).subspan(shape_->param_offset[a], shape_->agents[a].num_parameters());
   }
 
-  static constexpr std::array<char, 8> kMagic{'M', 'I', 'Q', 'D', 'G', 'R', 'D', 'Y'};
 
   std::shared_ptr<const detail::TeamShape> shape_;
   GreedyActorParams params_;

@@ -23,7 +23,7 @@
 #include <miqd/core/rng.hpp>
 #include <miqd/nn/team.hpp>
 #include <miqd/parallel/thread_pool.hpp>
-#include <miqd/rl/detail/binary_io.hpp>
+#include <miqd/io/record.hpp>
 #include <miqd/rl/greedy_actor.hpp>
 #include <miqd/rl/replay_buffer.hpp>
 #include <miqd/rl/target_values.hpp>
@@ -178,7 +178,7 @@ class Matd3 {
   }
 
   /**
-   * @brief Writes the critic, the greedy actor and the step counter (checksummed records),
+   * @brief Writes the critic, the greedy actor and the step counter (records),
    * so that train() resumes exactly after load() given the same rng state.
    * @param os binary output stream.
    * @throws FormatError when the stream fails.
@@ -186,10 +186,9 @@ class Matd3 {
   void save(std::ostream& os) const {
     critic_.save(os);
     actor_.save(os);
-    detail::Writer w(os);
-    w.bytes(kMagic.data(), kMagic.size());
-    w.u64(steps_);
-    w.finish("Matd3::save");
+    io::RecordWriter w("rl.matd3", 1);
+    w.put<std::uint64_t>(steps_);
+    w.write(os);
   }
 
   /**
@@ -201,12 +200,9 @@ class Matd3 {
   void load(std::istream& is) {
     critic_.load(is);
     actor_.load(is);
-    detail::Reader r(is, "Matd3::load");
-    std::array<char, 8> magic{};
-    r.bytes(magic.data(), magic.size());
-    if (magic != kMagic) throw FormatError("Matd3::load: not a MATD3 record");
-    const auto steps = r.u64();
-    r.finish();
+    io::RecordReader r = io::read_record(is, "rl.matd3", 1);
+    const auto steps = r.get<std::uint64_t>();
+    r.expect_end();
     steps_ = steps;
   }
 
@@ -327,7 +323,6 @@ class Matd3 {
     return a;
   }
 
-  static constexpr std::array<char, 8> kMagic{'M', 'I', 'Q', 'D', 'T', 'D', '3', 'S'};
 
   Matd3Params params_;
   TwinCritic<T> critic_;

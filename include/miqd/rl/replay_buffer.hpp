@@ -21,7 +21,7 @@
 #include <miqd/core/eigen.hpp>
 #include <miqd/core/error.hpp>
 #include <miqd/core/rng.hpp>
-#include <miqd/rl/detail/binary_io.hpp>
+#include <miqd/io/record.hpp>
 
 namespace miqd::rl {
 
@@ -380,64 +380,63 @@ class ReplayBuffer {
   }
 
   /**
-   * @brief Writes the buffer in a binary, checksummed format (host byte order).
+   * @brief Writes the buffer as one `rl.replay_buffer` record (see miqd/io/record.hpp):
+   * scalar width, layout, capacity, ring position, then the stored rows of each field.
    * @param os the stream to write to.
    * @throws FormatError when the stream fails.
    */
   void save(std::ostream& os) const {
-    detail::Writer w(os);
-    w.bytes(kMagic.data(), kMagic.size());
-    w.u64(kVersion);
-    w.u64(sizeof(T));
-    for (auto r : layout_array(layout_)) w.u64(r);
-    w.u64(capacity_);
-    w.u64(size_);
-    w.u64(head_);
-    w.u64(total_added_);
+    io::RecordWriter w("rl.replay_buffer", kVersion);
+    w.put<std::uint64_t>(sizeof(T));
+    for (auto r : layout_array(layout_)) w.put<std::uint64_t>(r);
+    w.put<std::uint64_t>(capacity_);
+    w.put<std::uint64_t>(size_);
+    w.put<std::uint64_t>(head_);
+    w.put<std::uint64_t>(total_added_);
     for (std::size_t f = 0; f < kFields; ++f) {
-      w.bytes(storage_[f].data(), sizeof(T) * rows_[f] * size_);
+      w.put_array(std::span<const T>(storage_[f].data(), rows_[f] * size_));
     }
-    w.finish("ReplayBuffer::save");
+    w.write(os);
   }
 
   /**
    * @brief Reads a buffer written by save().
    * @param is the stream to read from.
    * @return the buffer, with the saved layout, capacity, contents and ring position.
-   * @throws FormatError on a wrong header, truncated data, an inconsistent ring or a
-   *         checksum mismatch.
+   * @throws FormatError naming the record on a wrong header, truncated data, an
+   *         inconsistent ring or a checksum mismatch.
    */
   [[nodiscard]] static ReplayBuffer load(std::istream& is) {
-    detail::Reader r(is, "ReplayBuffer::load");
-    std::array<char, 8> magic{};
-    r.bytes(magic.data(), magic.size());
-    if (magic != kMagic) throw FormatError("ReplayBuffer::load: not a replay buffer file");
-    if (const auto v = r.u64(); v != kVersion) {
-      throw FormatError("ReplayBuffer::load: unsupported version " + std::to_string(v));
-    }
-    if (const auto s = r.u64(); s != sizeof(T)) {
-      throw FormatError("ReplayBuffer::load: scalar size " + std::to_string(s) +
-                        " does not match this buffer type's " + std::to_string(sizeof(T)));
+    io::RecordReader r = io::read_record(is, "rl.replay_buffer", kVersion);
+    if (const auto s = r.get<std::uint64_t>(); s != sizeof(T)) {
+      throw r.error("scalar size " + std::to_string(s) + " does not match this buffer type's " +
+                    std::to_string(sizeof(T)));
     }
     std::array<std::uint64_t, 6> sizes{};
-    for (auto& s : sizes) s = r.u64();
+    for (auto& s : sizes) s = r.get<std::uint64_t>();
     const ReplayBufferLayout layout{sizes[0], sizes[1], sizes[2], sizes[3], sizes[4], sizes[5]};
-    const auto capacity = r.u64();
-    const auto size = r.u64();
-    const auto head = r.u64();
-    const auto total = r.u64();
+    const auto capacity = r.get<std::uint64_t>();
+    const auto size = r.get<std::uint64_t>();
+    const auto head = r.get<std::uint64_t>();
+    const auto total = r.get<std::uint64_t>();
     if (layout.action_size == 0 || capacity == 0 || size > capacity || head >= capacity ||
         (size < capacity && head != size) || total < size) {
-      throw FormatError("ReplayBuffer::load: inconsistent header (capacity " +
-                        std::to_string(capacity) + ", size " + std::to_string(size) +
-                        ", head " + std::to_string(head) + ")");
+      throw r.error("inconsistent header (capacity " + std::to_string(capacity) + ", size " +
+                    std::to_string(size) + ", head " + std::to_string(head) + ")");
     }
-    ReplayBuffer buf(layout, static_cast<std::size_t>(capacity));
+    ReplayBuffer buf(layout, static_cast<std::size_t>(capacity));  // allocates no slot yet
+    // The stored rows must be exactly what is left, checked before the slots are allocated.
+    std::uint64_t per_slot = 0;
+    for (auto rows : buf.rows_) per_slot += rows;
+    if (size > r.remaining() / (per_slot * sizeof(T)) || size * per_slot * sizeof(T) != r.remaining()) {
+      throw r.error(std::to_string(size) + " transitions of " + std::to_string(per_slot) +
+                    " values do not match the " + std::to_string(r.remaining()) + " bytes stored");
+    }
     buf.reserve(static_cast<std::size_t>(size));
     for (std::size_t f = 0; f < kFields; ++f) {
-      r.bytes(buf.storage_[f].data(), sizeof(T) * buf.rows_[f] * size);
+      r.get_array(std::span<T>(buf.storage_[f].data(), buf.rows_[f] * size));
     }
-    r.finish();
+    r.expect_end();
     buf.size_ = static_cast<std::size_t>(size);
     buf.head_ = static_cast<std::size_t>(head);
     buf.total_added_ = total;
@@ -449,7 +448,6 @@ class ReplayBuffer {
     kState, kObs, kAction, kReward, kNextState, kNextObs, kDone, kFeature, kFragment,
     kEpisode, kFields
   };
-  static constexpr std::array<char, 8> kMagic{'M', 'I', 'Q', 'D', 'R', 'B', 'U', 'F'};
   static constexpr std::uint64_t kVersion = 1;
 
   static std::array<std::uint64_t, 6> layout_array(const ReplayBufferLayout& l) {

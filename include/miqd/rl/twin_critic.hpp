@@ -29,7 +29,7 @@
 #include <miqd/nn/mlp.hpp>
 #include <miqd/nn/serialize.hpp>
 #include <miqd/parallel/thread_pool.hpp>
-#include <miqd/rl/detail/binary_io.hpp>
+#include <miqd/io/record.hpp>
 #include <miqd/nn/adam.hpp>
 
 namespace miqd::rl {
@@ -344,18 +344,17 @@ class TwinCritic {
   [[nodiscard]] std::uint64_t updates() const noexcept { return adam_[0].steps(); }
 
   /**
-   * @brief Writes the sizes, both heads, both targets and both Adam states (checksummed
-   * records), so that training resumes exactly after load().
+   * @brief Writes the sizes (an `rl.twin_critic` record), both heads, both targets and
+   * both Adam states (their nn records), so that training resumes exactly after load().
    * @param os binary output stream.
    * @throws FormatError when the stream fails.
    */
   void save(std::ostream& os) const {
-    detail::Writer w(os);
-    w.bytes(kMagic.data(), kMagic.size());
-    w.u64(state_size_);
-    w.u64(action_size_);
-    w.u64(params_.conditioning_size);
-    w.finish("TwinCritic::save");
+    io::RecordWriter w("rl.twin_critic", 1);
+    w.put<std::uint64_t>(state_size_);
+    w.put<std::uint64_t>(action_size_);
+    w.put<std::uint64_t>(params_.conditioning_size);
+    w.write(os);
     for (std::size_t j = 0; j < num_heads; ++j) nn::save(os, heads_[j]);
     for (std::size_t j = 0; j < num_heads; ++j) nn::save(os, targets_[j]);
     for (std::size_t j = 0; j < num_heads; ++j) nn::save(os, adam_[j]);
@@ -369,14 +368,11 @@ class TwinCritic {
    * @throws DimensionError when the stored sizes or layouts differ from this critic's.
    */
   void load(std::istream& is) {
-    detail::Reader r(is, "TwinCritic::load");
-    std::array<char, 8> magic{};
-    r.bytes(magic.data(), magic.size());
-    if (magic != kMagic) throw FormatError("TwinCritic::load: not a twin critic record");
-    const auto s = r.u64(), a = r.u64(), c = r.u64();
-    r.finish();
+    io::RecordReader r = io::read_record(is, "rl.twin_critic", 1);
+    const auto s = r.get<std::uint64_t>(), a = r.get<std::uint64_t>(), c = r.get<std::uint64_t>();
+    r.expect_end();
     if (s != state_size_ || a != action_size_ || c != params_.conditioning_size) {
-      throw DimensionError("TwinCritic::load: stored critic has state " + std::to_string(s) +
+      throw DimensionError("record 'rl.twin_critic': stored critic has state " + std::to_string(s) +
                            ", actions " + std::to_string(a) + ", conditioning " +
                            std::to_string(c) + "; this one " + std::to_string(state_size_) +
                            ", " + std::to_string(action_size_) + ", " +
@@ -512,7 +508,6 @@ class TwinCritic {
     return {v.data(), static_cast<std::size_t>(v.size())};
   }
 
-  static constexpr std::array<char, 8> kMagic{'M', 'I', 'Q', 'D', 'T', 'W', 'C', 'R'};
 
   std::size_t state_size_;
   std::size_t action_size_;

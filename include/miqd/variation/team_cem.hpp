@@ -18,6 +18,7 @@
 
 #include <miqd/core/error.hpp>
 #include <miqd/core/rng.hpp>
+#include <miqd/io/record.hpp>
 
 namespace miqd::variation {
 
@@ -208,24 +209,17 @@ class TeamCem {
 
   /**
    * @brief Writes the distribution (mean, variance, noise floor, generation) for a
-   * checkpoint: a magic, the dimension, the values and an FNV-1a 64 checksum.
+   * checkpoint, as one `variation.team_cem` record (miqd/io/record.hpp).
    * @param os binary output stream.
    */
   void save(std::ostream& os) const {
-    std::vector<char> bytes;
-    auto put = [&](const void* p, std::size_t n) {
-      const char* c = static_cast<const char*>(p);
-      bytes.insert(bytes.end(), c, c + n);
-    };
-    const std::uint64_t header[3] = {kMagic, mean_.size(), generation_};
-    put(header, sizeof header);
-    put(&noise_, sizeof noise_);
-    put(mean_.data(), mean_.size() * sizeof(double));
-    put(variance_.data(), variance_.size() * sizeof(double));
-    const std::uint64_t sum = checksum(bytes.data(), bytes.size());
-    put(&sum, sizeof sum);
-    os.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    if (!os) throw FormatError("team cem save: the stream failed");
+    io::RecordWriter w("variation.team_cem", 1);
+    w.put<std::uint64_t>(mean_.size());
+    w.put<std::uint64_t>(generation_);
+    w.put(noise_);
+    w.put_array(std::span<const double>(mean_));
+    w.put_array(std::span<const double>(variance_));
+    w.write(os);
   }
 
   /**
@@ -235,53 +229,25 @@ class TeamCem {
    *         miqd::DimensionError when the saved team size differs.
    */
   void load(std::istream& is) {
-    std::uint64_t header[3] = {};
-    if (!is.read(reinterpret_cast<char*>(header), sizeof header) || header[0] != kMagic) {
-      throw FormatError("team cem load: not a team CEM record (bad or missing header)");
-    }
-    if (header[1] != mean_.size()) {
-      throw DimensionError("team cem load: saved team size " + std::to_string(header[1]) +
+    io::RecordReader r = io::read_record(is, "variation.team_cem", 1);
+    const auto size = r.get<std::uint64_t>();
+    if (size != mean_.size()) {
+      throw DimensionError("record 'variation.team_cem': saved team size " + std::to_string(size) +
                            ", this distribution has " + std::to_string(mean_.size()));
     }
-    double noise = 0.0;
+    const auto generation = r.get<std::uint64_t>();
+    const double noise = r.get<double>();
     std::vector<double> mean(mean_.size()), variance(mean_.size());
-    std::uint64_t sum = 0;
-    const auto bytes = static_cast<std::streamsize>(mean.size() * sizeof(double));
-    if (!is.read(reinterpret_cast<char*>(&noise), sizeof noise) ||
-        !is.read(reinterpret_cast<char*>(mean.data()), bytes) ||
-        !is.read(reinterpret_cast<char*>(variance.data()), bytes) ||
-        !is.read(reinterpret_cast<char*>(&sum), sizeof sum)) {
-      throw FormatError("team cem load: truncated record");
-    }
-    std::vector<char> check;
-    auto put = [&](const void* p, std::size_t n) {
-      const char* c = static_cast<const char*>(p);
-      check.insert(check.end(), c, c + n);
-    };
-    put(header, sizeof header);
-    put(&noise, sizeof noise);
-    put(mean.data(), mean.size() * sizeof(double));
-    put(variance.data(), variance.size() * sizeof(double));
-    if (checksum(check.data(), check.size()) != sum) {
-      throw FormatError("team cem load: checksum mismatch (corrupted record)");
-    }
+    r.get_array(std::span<double>(mean));
+    r.get_array(std::span<double>(variance));
+    r.expect_end();
     mean_ = std::move(mean);
     variance_ = std::move(variance);
     noise_ = noise;
-    generation_ = header[2];
+    generation_ = static_cast<std::size_t>(generation);
   }
 
  private:
-  static constexpr std::uint64_t kMagic = 0x31304d4543515149ULL;  // "IQQCEM01"
-  static std::uint64_t checksum(const char* p, std::size_t n) noexcept {
-    std::uint64_t h = 0xcbf29ce484222325ULL;  // FNV-1a 64
-    for (std::size_t i = 0; i < n; ++i) {
-      h ^= static_cast<unsigned char>(p[i]);
-      h *= 0x100000001b3ULL;
-    }
-    return h;
-  }
-
   TeamCemParams p_;
   std::vector<double> mean_;
   std::vector<double> variance_;
