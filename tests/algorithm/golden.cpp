@@ -3,12 +3,15 @@
 // keeps them; a change of behaviour updates the digest in the same commit and says why in
 // its message. On a mismatch the test prints the statistics and both digests.
 //
-// The digests hold on any x86-64 machine: the tests are built for the baseline instruction
-// set, and nothing in the library reads a CPU-specific approximation (nn::Adam took its
-// square roots from Eigen's rsqrt-based fast path, whose last bits differ between
-// processors; it no longer does). Eigen's product blocking, which depends on the cache
-// sizes it detects, was checked not to change these results (16 KiB to 64 KiB of L1,
-// 256 KiB to 2 MiB of L2, 0.5 MiB to 512 MiB of L3).
+// The digests are meant to hold on any x86-64 machine: the tests are built for the
+// baseline instruction set, where the one CPU-specific approximation the library used was
+// nn::Adam's square root (Eigen's fast path refines the processor's rsqrt estimate, whose
+// last bits are the processor's own); it now takes exact roots. Before that change the four
+// gradient-trained digests differed between two machines of the same kind at the same
+// tree. Eigen's product blocking, which follows the cache sizes it detects, was checked
+// not to change these results (16 KiB to 64 KiB of L1, 256 KiB to 2 MiB of L2, 0.5 MiB to
+// 512 MiB of L3). Should a digest fail on a new machine at an unchanged tree, look for
+// another CPU-dependent path before re-recording it.
 #include <doctest/doctest.h>
 
 #include <miqd/io/binary.hpp>
