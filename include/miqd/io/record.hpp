@@ -178,7 +178,8 @@ class RecordReader : private detail::RecordBytes, public BinaryReader {
 
   RecordReader(const RecordReader&) = delete;
   RecordReader& operator=(const RecordReader&) = delete;
-  // A moved vector keeps its buffer, so the base's view stays valid.
+  /// @brief Moves the payload and the read position (a moved vector keeps its buffer, so
+  /// the reader's view stays valid).
   RecordReader(RecordReader&&) noexcept = default;
   RecordReader& operator=(RecordReader&&) = delete;
 
