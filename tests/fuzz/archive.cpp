@@ -17,7 +17,9 @@ template <class Archive>
 void read_as(const std::string& bytes) {
   std::istringstream in(bytes);
   try {
-    const Archive a = Archive::read(in);
+    // Cells beyond 256 MiB are refused: a valid record may claim a huge empty archive, and
+    // the fuzzer's memory limit is not the library's.
+    const Archive a = Archive::read(in, std::uint64_t{256} << 20);
     // The reader stops after the archive's record; what it consumed is one whole archive.
     std::ostringstream out;
     a.write(out);

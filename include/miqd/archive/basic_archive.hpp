@@ -302,11 +302,16 @@ class BasicArchive {
   /**
    * @brief Reads an archive written by write().
    * @param is the input stream (binary mode).
+   * @param max_bytes the most memory the archive's cells may take (descriptors and
+   *        solutions of every cell, allocated before the elites are read); a record that
+   *        claims more is refused before anything is allocated. Unlimited by default: a
+   *        valid record of a run's archive always fits the machine that ran it.
    * @return the archive.
    * @throws miqd::FormatError on a wrong magic, version or kind, a truncated stream, a
-   *         checksum mismatch or inconsistent contents.
+   *         checksum mismatch, inconsistent contents or more than `max_bytes` of cells.
    */
-  [[nodiscard]] static BasicArchive read(std::istream& is);
+  [[nodiscard]] static BasicArchive read(std::istream& is,
+                                         std::uint64_t max_bytes = std::numeric_limits<std::uint64_t>::max());
 
   /**
    * @brief Replaces this archive's contents with an archive read from `is`; on any error the
@@ -506,7 +511,7 @@ void BasicArchive<T>::write(std::ostream& os) const {
 }
 
 template <Tessellation T>
-BasicArchive<T> BasicArchive<T>::read(std::istream& is) {
+BasicArchive<T> BasicArchive<T>::read(std::istream& is, std::uint64_t max_bytes) {
   io::RecordReader r = io::read_record(is, "archive", format_version);
   const auto kind = r.get<std::uint32_t>();
   if (kind != T::kind_tag) {
@@ -515,6 +520,11 @@ BasicArchive<T> BasicArchive<T>::read(std::istream& is) {
   }
   const std::size_t solution_size = r.get_size("solution size", std::uint64_t{1} << 32);
   T tess = T::read(r);
+  // Divisions, not products: a corrupt size must not overflow the check.
+  const std::uint64_t per_cell = (std::uint64_t{solution_size} + tess.dims()) * sizeof(float) + sizeof(double);
+  if (tess.num_cells() > max_bytes / per_cell)
+    throw r.error(std::to_string(tess.num_cells()) + " cells of " + std::to_string(per_cell) +
+                  " bytes exceed the limit of " + std::to_string(max_bytes) + " bytes");
   BasicArchive out = [&] {
     try {
       return BasicArchive(std::move(tess), solution_size);
