@@ -151,12 +151,8 @@ inline std::vector<std::uint8_t> encode_checkpoint(const Checkpoint& checkpoint)
     table.put<std::uint64_t>(s.payload.size());
   }
   std::vector<std::uint8_t> out = table.framed();
-  for (const auto& s : checkpoint.sections()) {
-    RecordWriter w(s.name, detail::section_version);
-    w.put_bytes(s.payload);
-    const auto framed = w.framed();
-    out.insert(out.end(), framed.begin(), framed.end());
-  }
+  // Each section framed straight from its payload: no copy through a RecordWriter.
+  for (const auto& s : checkpoint.sections()) detail::append_record(out, s.name, detail::section_version, s.payload);
   return out;
 }
 

@@ -84,6 +84,29 @@ inline void check_record_name(std::string_view name) {
 // The fixed part of a frame before the name: the magic and the name length.
 inline constexpr std::size_t record_prefix = 8 + 2;
 
+/// The frame's header (magic, name, version, payload length) of a record.
+inline std::vector<std::uint8_t> record_header(std::string_view name, std::uint32_t version, std::uint64_t size) {
+  BinaryWriter head;
+  head.put_bytes(record_magic);
+  head.put<std::uint16_t>(static_cast<std::uint16_t>(name.size()));
+  head.put_bytes(std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(name.data()), name.size()));
+  head.put<std::uint32_t>(version);
+  head.put<std::uint64_t>(size);
+  return head.take();
+}
+
+/// Appends a whole framed record (header, payload, CRC-32) to `out`.
+inline void append_record(std::vector<std::uint8_t>& out, std::string_view name, std::uint32_t version,
+                          std::span<const std::uint8_t> payload) {
+  const std::vector<std::uint8_t> head = record_header(name, version, payload.size());
+  BinaryWriter crc;
+  crc.put<std::uint32_t>(crc32(payload, crc32(head)));
+  out.reserve(out.size() + head.size() + payload.size() + 4);
+  out.insert(out.end(), head.begin(), head.end());
+  out.insert(out.end(), payload.begin(), payload.end());
+  out.insert(out.end(), crc.bytes().begin(), crc.bytes().end());
+}
+
 /// Owns the payload bytes of a RecordReader; a base class so that it is built before the
 /// BinaryReader that views it (base-from-member).
 struct RecordBytes {
@@ -120,11 +143,8 @@ class RecordWriter : public BinaryWriter {
    * @return the bytes write() would write.
    */
   [[nodiscard]] std::vector<std::uint8_t> framed() const {
-    std::vector<std::uint8_t> out = header();
-    out.insert(out.end(), bytes().begin(), bytes().end());
-    BinaryWriter crc;
-    crc.put<std::uint32_t>(crc32(out));
-    out.insert(out.end(), crc.bytes().begin(), crc.bytes().end());
+    std::vector<std::uint8_t> out;
+    detail::append_record(out, name_, version_, bytes());
     return out;
   }
 
@@ -134,7 +154,7 @@ class RecordWriter : public BinaryWriter {
    * @throws miqd::FormatError naming the record when the stream fails.
    */
   void write(std::ostream& os) const {
-    const std::vector<std::uint8_t> head = header();
+    const std::vector<std::uint8_t> head = detail::record_header(name_, version_, size());
     BinaryWriter crc;
     crc.put<std::uint32_t>(crc32(bytes(), crc32(head)));
     for (const auto* part : {&head, &bytes(), &crc.bytes()})
@@ -143,16 +163,6 @@ class RecordWriter : public BinaryWriter {
   }
 
  private:
-  [[nodiscard]] std::vector<std::uint8_t> header() const {
-    BinaryWriter head;
-    head.put_bytes(detail::record_magic);
-    head.put<std::uint16_t>(static_cast<std::uint16_t>(name_.size()));
-    head.put_bytes(std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(name_.data()), name_.size()));
-    head.put<std::uint32_t>(version_);
-    head.put<std::uint64_t>(size());
-    return head.take();
-  }
-
   std::string name_;
   std::uint32_t version_;
 };
