@@ -67,7 +67,7 @@ int main() {
               algo.evaluations());
   // The critic trained and MINE estimated a finite mutual information with the new part.
   const auto& emitter = std::get<1>(algo.emitters());
-  if (!std::isfinite(emitter.last_critic_loss()) || !(m.qd_score > first.metrics.qd_score)) {
+  if (!std::isfinite(emitter.last_stats().critic_loss) || !(m.qd_score > first.metrics.qd_score)) {
     std::fprintf(stderr, "custom-part: the run did not improve the archive\n");
     return 1;
   }

@@ -56,8 +56,8 @@ Row to_row(const Stats& s, double seconds) {
 }
 
 /// Records each emitter's learning diagnostics of the iteration just run into `row` (see
-/// EmitterRow): a PG or DCG-ME emitter's last_stats().critic_loss, MIQD's
-/// last_critic_loss() and last_mutual_information().
+/// EmitterRow): a gradient emitter's last_stats().critic_loss, and last_stats().intrinsic
+/// where its intrinsic reward trains (MINE's estimate for MIQD).
 template <class Algo>
 void add_learning(Row& row, Algo& algo) {
   std::size_t k = 0;
@@ -68,8 +68,9 @@ void add_learning(Row& row, Algo& algo) {
               if (k < row.emitters.size()) {
                 auto& out = row.emitters[k];
                 if constexpr (requires { e.last_stats().critic_loss; }) out.critic_loss = e.last_stats().critic_loss;
-                if constexpr (requires { e.last_critic_loss(); }) out.critic_loss = e.last_critic_loss();
-                if constexpr (requires { e.last_mutual_information(); }) out.intrinsic = e.last_mutual_information();
+                if constexpr (requires { std::decay_t<decltype(e)>::intrinsic_trains; }) {
+                  if constexpr (std::decay_t<decltype(e)>::intrinsic_trains) out.intrinsic = e.last_stats().intrinsic;
+                }
               }
               ++k;
             }(),

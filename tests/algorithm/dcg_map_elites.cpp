@@ -118,16 +118,16 @@ TEST_CASE("DcgEmitter: writes exactly its columns; trains critic and conditioned
   miqd::parallel::ThreadPool pool(1);
   miqd::algorithm::Context<miqd::archive::Grid, miqd::env::CoopPoint> ctx{
       algo.archive(), algo.layout(), algo.environment(), pool, algo.params().rollout, 1};
-  const VectorX<float> critic0 = dcg.learner().critic().head(0).parameters();
-  const auto a0 = dcg.learner().actor().parameters();
+  const VectorX<float> critic0 = dcg.critic().head(0).parameters();
+  const auto a0 = dcg.targets().actor().parameters();
   const std::vector<float> actor0(a0.begin(), a0.end());
   miqd::Rng rng(75);
   dcg.prepare(ctx, rng);
   CHECK(dcg.last_stats().critic_steps == 40);
   CHECK(dcg.last_stats().actor_steps == 20);
   CHECK(std::isfinite(dcg.last_stats().critic_loss));
-  CHECK((dcg.learner().critic().head(0).parameters() - critic0).cwiseAbs().maxCoeff() > 1e-4);
-  const auto a1 = dcg.learner().actor().parameters();
+  CHECK((dcg.critic().head(0).parameters() - critic0).cwiseAbs().maxCoeff() > 1e-4);
+  const auto a1 = dcg.targets().actor().parameters();
   CHECK_FALSE(std::equal(a1.begin(), a1.end(), actor0.begin()));
   auto batch = miqd::test::nan_batch(algo.layout().num_parameters(), 8);
   dcg.emit(ctx, rng, batch, 2, 5);

@@ -40,6 +40,13 @@ std::string doc_name() {
   else if constexpr (std::is_same_v<T, intrinsic::None<float>>) return "intrinsic::None<float>";
   else if constexpr (std::is_same_v<T, intrinsic::Novelty<float>>) return "intrinsic::Novelty<float>";
   else if constexpr (std::is_same_v<T, intrinsic::Mine<float>>) return "intrinsic::Mine<float>";
+  else if constexpr (std::is_same_v<T, intrinsic::BdDistance<float>>) return "intrinsic::BdDistance<float>";
+  else if constexpr (std::is_same_v<T, Unconditioned<>>) return "Unconditioned<>";
+  else if constexpr (std::is_same_v<T, Unconditioned<descriptor::FragmentDescriptor>>) return "Unconditioned<descriptor::FragmentDescriptor>";
+  else if constexpr (std::is_same_v<T, BatchTarget<descriptor::FragmentDescriptor>>) return "BatchTarget<descriptor::FragmentDescriptor>";
+  else if constexpr (std::is_same_v<T, TransitionTarget>) return "TransitionTarget";
+  else if constexpr (std::is_same_v<T, ActorTargets>) return "ActorTargets";
+  else if constexpr (std::is_same_v<T, ArchiveTargets<NearestArchiveTeams>>) return "ArchiveTargets<NearestArchiveTeams>";
   else if constexpr (std::is_same_v<T, descriptor::FragmentDescriptor>) return "descriptor::FragmentDescriptor";
   else if constexpr (std::is_same_v<T, descriptor::EpisodeDescriptor>) return "descriptor::EpisodeDescriptor";
   else if constexpr (std::is_same_v<T, NearestArchiveTeams>) return "NearestArchiveTeams";
@@ -107,10 +114,18 @@ std::vector<std::pair<std::string, double>> listed_emitters(const std::string& c
   return out;
 }
 
+/// The parts of a gradient emitter, as the page names them: conditioning, intrinsic
+/// reward, target values (nothing for other emitters).
+struct PartNames {
+  std::vector<std::string> conditioning, intrinsic, targets;
+};
 template <class E>
-void intrinsic_names(const E&, std::vector<std::string>& names) {
-  if constexpr (requires { typename E::reward_type; }) names.push_back(doc_name<typename E::reward_type>());
-  if constexpr (requires { typename E::intrinsic_type; }) names.push_back(doc_name<typename E::intrinsic_type>());
+void part_names(const E&, PartNames& names) {
+  if constexpr (requires { typename E::intrinsic_type; }) {
+    names.conditioning.push_back(doc_name<typename E::conditioning_type>());
+    names.intrinsic.push_back(doc_name<typename E::intrinsic_type>());
+    names.targets.push_back(doc_name<typename E::targets_type>());
+  }
 }
 
 /// Checks the page's row of `Algo` (built with its default emitters) against the code.
@@ -119,13 +134,13 @@ void check_alias(const std::string& text, const std::string& name) {
   CAPTURE(name);
   Algo algo(test::toy_loop(1), env::CoopPoint{}, test::toy_grid());
   std::vector<std::pair<std::string, double>> code;
-  std::vector<std::string> intrinsics;
+  PartNames parts;
   double total = 0;
   std::apply([&](const auto&... e) { ((code.emplace_back(doc_name<std::decay_t<decltype(e)>>(), e.share()),
-                                       total += e.share(), intrinsic_names(e, intrinsics)), ...); },
+                                       total += e.share(), part_names(e, parts)), ...); },
              algo.emitters());
   const auto cells = row(text, "| alias | emitters", name);
-  REQUIRE(cells.size() >= 4);
+  REQUIRE(cells.size() >= 5);
   const auto listed = listed_emitters(cells[1]);
   INFO("emitters cell: " << cells[1]);
   REQUIRE(listed.size() == code.size());
@@ -134,8 +149,12 @@ void check_alias(const std::string& text, const std::string& name) {
     // The page rounds to two decimals (QDax's 0.34 / 0.33 / 0.33).
     CHECK(std::abs(listed[i].second - code[i].second / total) <= 0.005);
   }
+  INFO("conditioning cell: " << cells[2]);
+  for (const auto& n : parts.conditioning) CHECK(cells[2].find("`" + n + "`") != std::string::npos);
   INFO("intrinsic reward cell: " << cells[3]);
-  for (const auto& n : intrinsics) CHECK(cells[3].find("`" + n + "`") != std::string::npos);
+  for (const auto& n : parts.intrinsic) CHECK(cells[3].find("`" + n + "`") != std::string::npos);
+  INFO("target values cell: " << cells[4]);
+  for (const auto& n : parts.targets) CHECK(cells[4].find("`" + n + "`") != std::string::npos);
 }
 
 /// Checks the ablation table's row of `Algo`: the parts of its gradient emitter.
@@ -155,7 +174,7 @@ void check_ablation(const std::string& text, const std::string& name) {
 
 }  // namespace
 
-TEST_CASE("algorithms.md: each alias's emitters, shares and intrinsic rewards are the code's") {
+TEST_CASE("algorithms.md: each alias's emitters, shares and gradient-emitter parts are the code's") {
   const auto text = page();
   check_alias<test::ToyMe>(text, "MapElitesMA");
   check_alias<test::ToyPga>(text, "PgaMapElitesMA");

@@ -84,7 +84,7 @@ TEST_CASE("PgEmitter: PG children climb the critic, the last column is the greed
   pg.emit(loop.ctx, rng, batch, 3, 4);
   CHECK(miqd::test::wrote_exactly(batch, 3, 4));
   for (Eigen::Index c = 3; c < 6; ++c) CHECK_FALSE(is_elite(algo.archive(), column(batch, c)));
-  const auto actor = pg.learner().actor().parameters();
+  const auto actor = pg.targets().actor().parameters();
   const auto greedy = column(batch, 6);
   CHECK(std::equal(actor.begin(), actor.end(), greedy.begin(), greedy.end()));
 }
@@ -99,15 +99,15 @@ TEST_CASE("PgEmitter: until the buffer holds a batch, children are copies of the
   REQUIRE(pg.buffer().size() < 64);
   LoopContext<miqd::test::ToyPga> loop(algo);
   miqd::Rng rng(44);
-  const auto critic_before = pg.learner().critic().head(0).parameters().eval();
+  const auto critic_before = pg.critic().head(0).parameters().eval();
   pg.prepare(loop.ctx, rng);
   CHECK(pg.last_stats().critic_steps == 0);
-  CHECK(pg.learner().critic().head(0).parameters() == critic_before);
+  CHECK(pg.critic().head(0).parameters() == critic_before);
   auto batch = miqd::test::nan_batch(algo.layout().num_parameters(), 4);
   pg.emit(loop.ctx, rng, batch, 0, 4);
   CHECK(miqd::test::wrote_exactly(batch, 0, 4));
   for (Eigen::Index c = 0; c < 3; ++c) CHECK(is_elite(algo.archive(), column(batch, c)));
-  const auto actor = pg.learner().actor().parameters();
+  const auto actor = pg.targets().actor().parameters();
   CHECK(std::equal(actor.begin(), actor.end(), column(batch, 3).begin(), column(batch, 3).end()));
 }
 
@@ -123,8 +123,8 @@ TEST_CASE("PgEmitter: the novelty critic learns another reward than the quality 
   miqd::Rng setup_q(46), setup_d(46);
   quality.setup(loop.ctx, setup_q);
   diversity.setup(loop.ctx, setup_d);
-  REQUIRE(quality.learner().critic().head(0).parameters() ==
-          diversity.learner().critic().head(0).parameters());
+  REQUIRE(quality.critic().head(0).parameters() ==
+          diversity.critic().head(0).parameters());
   // Episodes of the archive's elites, with transitions, observed by both.
   std::vector<miqd::env::EpisodeResult> results;
   MatrixX<float> teams(static_cast<Eigen::Index>(algo.layout().num_parameters()), 0);
@@ -143,8 +143,8 @@ TEST_CASE("PgEmitter: the novelty critic learns another reward than the quality 
   };
   train(quality);
   train(diversity);
-  const auto a = quality.learner().critic().head(0).parameters();
-  const auto b = diversity.learner().critic().head(0).parameters();
+  const auto a = quality.critic().head(0).parameters();
+  const auto b = diversity.critic().head(0).parameters();
   CHECK(a.allFinite());
   CHECK(b.allFinite());
   CHECK((a - b).cwiseAbs().maxCoeff() > 1e-4);
@@ -266,8 +266,8 @@ TEST_CASE("MiqdNoMutualInformation: no reward is added and none is trained") {
   const auto t = twin_targets(a, b, 3);
   CHECK(t.ya == t.yb);
   a.step();
-  CHECK(ea.last_mutual_information() == 0.0);
-  CHECK(std::isfinite(ea.last_critic_loss()));
+  CHECK(ea.last_stats().intrinsic == 0.0);
+  CHECK(std::isfinite(ea.last_stats().critic_loss));
 }
 
 TEST_CASE("MiqdRandomPolicies: the target's teams are uniform archive draws, not fd*'s nearest") {

@@ -46,8 +46,8 @@ TEST_CASE("Miqd: shares, fragment descriptors in the buffer, critic and MINE tra
   algo.step();
   CHECK(cem.distribution() != nullptr);
   CHECK(cem.distribution()->generation() == 1);
-  CHECK(std::isfinite(mi.last_critic_loss()));
-  CHECK(std::isfinite(mi.last_mutual_information()));
+  CHECK(std::isfinite(mi.last_stats().critic_loss));
+  CHECK(std::isfinite(mi.last_stats().intrinsic));
   CHECK(mi.buffer().size() == 40 * 50);
 }
 

@@ -37,7 +37,7 @@ TEST_CASE("QdPgMA: quality, diversity and genetic emitters share the batch; both
   // Only the diversity critic's transitions carry fd_t, the descriptor its novelty scores.
   CHECK(quality.buffer().layout().fragment_descriptor_size == 0);
   CHECK(diversity.buffer().layout().fragment_descriptor_size == 2);
-  CHECK(diversity.reward().size() > 1);
+  CHECK(diversity.intrinsic().size() > 1);
   algo.step();
   CHECK(quality.last_stats().critic_steps == 40);
   CHECK(diversity.last_stats().critic_steps == 40);
@@ -47,7 +47,7 @@ TEST_CASE("QdPgMA: quality, diversity and genetic emitters share the batch; both
   miqd::Rng rng(2);
   diversity.buffer().sample(batch, 256, rng);
   miqd::MatrixX<float> novelty(1, 256);
-  auto reward = diversity.reward();
+  auto reward = diversity.intrinsic();
   reward.rewards(batch, miqd::MatrixX<float>(), novelty);
   CHECK(novelty.minCoeff() >= 0.0f);
   CHECK(novelty.maxCoeff() - novelty.minCoeff() > 1e-4f);

@@ -27,6 +27,7 @@
 #include <miqd/rl/greedy_actor.hpp>
 #include <miqd/rl/replay_buffer.hpp>
 #include <miqd/rl/target_values.hpp>
+#include <miqd/rl/td_step.hpp>
 #include <miqd/rl/twin_critic.hpp>
 
 namespace miqd::rl {
@@ -294,19 +295,7 @@ class Matd3 {
   double critic_step_impl(const Batch<T>& batch, const Eigen::Ref<const MatrixX<T>>& d,
                           const Eigen::Ref<const MatrixX<T>>& rewards, P& provider, Rng& rng,
                           parallel::ThreadPool* pool, AfterUpdate after) {
-    const auto n = batch.actions.cols();
-    next_values_.resize(1, n);
-    y_.resize(1, n);
-    if constexpr (ParallelTargetValueProvider<P, T>) {
-      if (pool != nullptr) {
-        provider.next_values(critic_, batch, d, rng, next_values_, *pool);
-      } else {
-        provider.next_values(critic_, batch, d, rng, next_values_);
-      }
-    } else {
-      provider.next_values(critic_, batch, d, rng, next_values_);
-    }
-    critic_.compute_targets(rewards, batch.dones, next_values_, y_);
+    td_targets(critic_, batch, d, rewards, provider, rng, next_values_, y_, pool);
     return critic_.update(batch.states, batch.actions, d, y_, pool, after, [] {});
   }
 

@@ -1,0 +1,472 @@
+/**
+ * @file
+ * @brief algorithm::GradientEmitter: the one policy-gradient emitter of the library, over
+ * three parts (Conditioning, Intrinsic reward, Target values). PGA-ME's, both of QD-PG's,
+ * DCG-ME's and MIQD's gradient emitters are this class with different parts.
+ */
+#pragma once
+
+#include <array>
+#include <cmath>
+#include <cstddef>
+#include <istream>
+#include <memory>
+#include <ostream>
+#include <span>
+#include <string>
+#include <type_traits>
+#include <vector>
+
+#include <miqd/algorithm/detail/buffer_layout.hpp>
+#include <miqd/algorithm/gradient/conditioning.hpp>
+#include <miqd/algorithm/gradient/target_values.hpp>
+#include <miqd/core/eigen.hpp>
+#include <miqd/core/error.hpp>
+#include <miqd/core/rng.hpp>
+#include <miqd/intrinsic/bd_distance.hpp>
+#include <miqd/intrinsic/concepts.hpp>
+#include <miqd/intrinsic/none.hpp>
+#include <miqd/intrinsic/novelty.hpp>
+#include <miqd/parallel/thread_pool.hpp>
+#include <miqd/rl/replay_buffer.hpp>
+#include <miqd/rl/td_step.hpp>
+#include <miqd/rl/twin_critic.hpp>
+#include <miqd/variation/policy_gradient.hpp>
+
+namespace miqd::algorithm {
+
+/// @brief How an intrinsic reward I enters the reward r a gradient emitter's critic learns.
+enum class RewardUse {
+  none,     ///< r (no intrinsic reward: PGA-ME, QD-PG's quality critic, MIQD without MI)
+  add,      ///< r + lambda I (MIQD's eq. 8 with MINE)
+  replace,  ///< I alone (QD-PG's novelty critic)
+  scale,    ///< I max(r + offset, 0) (DCG-ME's relabelled reward with BD-distance similarity)
+};
+
+/// @brief Each shipped intrinsic reward's use: None -> none, Novelty -> replace,
+/// BdDistance -> scale, any other (MINE, a user's reward) -> add.
+template <class I>
+inline constexpr RewardUse default_reward_use =
+    std::is_same_v<I, intrinsic::None<float>>         ? RewardUse::none
+    : std::is_same_v<I, intrinsic::Novelty<float>>    ? RewardUse::replace
+    : std::is_same_v<I, intrinsic::BdDistance<float>> ? RewardUse::scale
+                                                      : RewardUse::add;
+
+/// @brief Parameters of an intrinsic reward type: its `params_type`, or an empty struct.
+template <class I>
+struct intrinsic_params {
+  struct type {};  ///< none
+};
+/// @brief The intrinsic reward's own `params_type`.
+template <class I>
+  requires requires { typename I::params_type; }
+struct intrinsic_params<I> {
+  using type = typename I::params_type;  ///< e.g. intrinsic::MineParams
+};
+/// @brief Shorthand for intrinsic_params<I>::type.
+template <class I>
+using intrinsic_params_t = typename intrinsic_params<I>::type;
+
+/// @brief The parameters every gradient emitter shares; each part has its own.
+struct GradientEmitterParams {
+  double share = 0.5;              ///< fraction of each batch (PG offspring and injected actors)
+  std::size_t critic_steps = 300;  ///< critic steps per iteration (PGA-ME's budget)
+  std::size_t batch_size = 256;    ///< transitions per critic step
+  std::size_t buffer_capacity = rl::ReplayBuffer<>::default_capacity;  ///< replay buffer size (1e6)
+  rl::TwinCriticParams critic{};   ///< the twin critic (256-256, lr 3e-4, gamma 0.99, tau 0.005); its conditioning size is the Conditioning part's
+  variation::PolicyGradientParams policy_gradient{};  ///< the PG operator (eq. 9): 100 Adam steps, lr 1e-3, batch 256
+  double intrinsic_weight = 1.0;   ///< lambda of r + lambda I (RewardUse::add; the paper's eq. 8: 1)
+  double reward_offset = 0.0;      ///< offset of I max(r + offset, 0) (RewardUse::scale)
+};
+
+/// @brief What one GradientEmitter::prepare() did.
+struct GradientStats {
+  std::size_t critic_steps = 0;  ///< critic updates made
+  std::size_t actor_steps = 0;   ///< actor updates made (ActorTargets)
+  double critic_loss = 0.0;      ///< mean TD loss over the critic steps (sum of both heads)
+  double actor_q = 0.0;          ///< mean batch-mean Q_1 over the actor steps
+  double intrinsic = 0.0;        ///< mean training estimate of a trained intrinsic reward (MINE: I in nats), else 0
+};
+
+namespace detail {
+// An intrinsic reward whose training step splits into its random draws and the rest
+// (intrinsic::Mine::draw_marginals and train(batch, perm)).
+template <class I>
+concept SplitTrainableReward =
+    requires(I& r, const I& cr, const rl::Batch<float>& b, std::vector<std::size_t>& perm, Rng& rng) {
+      cr.draw_marginals(std::size_t{}, rng, perm);
+      r.train(b, std::span<const std::size_t>(perm));
+    };
+}  // namespace detail
+
+/**
+ * @brief Policy-gradient offspring from a replay buffer and a twin critic, over three parts:
+ * the one gradient emitter behind PGA-ME, QD-PG, DCG-ME and MIQD.
+ *
+ * @tparam Cond an algorithm::Conditioning: what each transition stores, what the critic is
+ *         conditioned on, what each offspring aims at (Unconditioned, BatchTarget,
+ *         TransitionTarget).
+ * @tparam Intrinsic an intrinsic::IntrinsicReward (None, Novelty, BdDistance, Mine or your
+ *         own), entering the critic's reward as `Use` says. A type constructible as
+ *         `Intrinsic(x_size, F, rng, params)` (MINE), `Intrinsic(F, params)` (novelty) or
+ *         `Intrinsic(params)` is built so at setup, any other default-constructed. One with
+ *         `add(descriptors)` is fed every valid episode's stored per-step descriptors (or
+ *         its features when none are stored). One that trains takes one step per critic
+ *         step on the critic's batches; one that does not exist is not trained.
+ * @tparam Targets an algorithm::TargetValues: whose actions give V(s') (ActorTargets: a
+ *         greedy actor, trained and injected; ArchiveTargets: archive teams, eqs. 12-13).
+ * @tparam Use how the intrinsic reward enters the reward (default_reward_use).
+ *
+ * Each iteration, as the loop calls it:
+ * - **prepare**: `critic_steps` steps, each on a batch drawn uniformly from the buffer:
+ *   1. the Conditioning part gives the step's conditioning d and target descriptors;
+ *   2. the Target values part chooses its teams (archive targets: N_K(fd*));
+ *   3. the reward r' = r, r + lambda I, I, or I max(r + offset, 0) (RewardUse);
+ *   4. y = r' + gamma (1 - done) V(s') (rl::td_targets);
+ *   5. one Adam step of both critic heads on (Q_j(s, u, d) - y)^2, and the target critic's
+ *      Polyak step when the Target values part says;
+ *   6. the Target values part's actor step, every `policy_delay` steps (ActorTargets).
+ *   A trained intrinsic reward takes its step on each batch as the batch is drawn.
+ * - **emit**: parents drawn uniformly from the archive climb dQ_1(s, u, d*)/du
+ *   (variation::PolicyGradient, eq. 9), each with the d* the Conditioning part gives it,
+ *   concurrently on the loop's thread pool; the Target values part's actor fills the last
+ *   columns it claims (injected()).
+ * - **observe**: every valid episode of the batch (genetic offspring included) enters the
+ *   buffer, as the Conditioning part records it.
+ *
+ * **Parallel and deterministic.** The steps form one chain, and everything drawn from the
+ * stream (batches, a trained intrinsic reward's shuffles, fd*, random candidates, smoothing
+ * noise) is drawn on the caller in one fixed order: step k's conditioning, candidates and
+ * smoothing noise, then batch k + 1 and its intrinsic draws. On the loop's pool the two
+ * target heads score V(s') as two tasks, the two online heads take their Adam and Polyak
+ * steps as two tasks, and an intrinsic reward whose step splits into its draws and its
+ * computation (MINE) takes its step k + 1 as a third task beside critic step k: it reads
+ * only batch k + 1 and writes only itself, while critic step k reads targets y_k formed
+ * before. Results are combined on the caller in a fixed order, so every network and
+ * statistic is bit for bit the same for any thread count.
+ *
+ * Until the buffer holds one training batch (and, for archive targets, the archive one
+ * elite), prepare() does nothing and emit() copies the parents unchanged.
+ *
+ * Models algorithm::Emitter; buffer, critic, a learned actor and a learned intrinsic
+ * reward are checkpointed with save()/load().
+ */
+template <Conditioning Cond, intrinsic::IntrinsicReward Intrinsic, TargetValues Targets,
+          RewardUse Use = default_reward_use<Intrinsic>>
+class GradientEmitter {
+ public:
+  using conditioning_type = Cond;   ///< what the critic and the offspring are conditioned on
+  using intrinsic_type = Intrinsic; ///< the intrinsic reward
+  using targets_type = Targets;     ///< whose actions bootstrap the target
+  using intrinsic_params_type = intrinsic_params_t<Intrinsic>;  ///< the intrinsic reward's parameters
+  static constexpr RewardUse reward_use = Use;  ///< how the intrinsic reward enters r
+  /// Whether the intrinsic reward trains (one step per critic step; last_stats().intrinsic).
+  static constexpr bool intrinsic_trains =
+      detail::SplitTrainableReward<Intrinsic> || intrinsic::TrainableIntrinsicReward<Intrinsic>;
+
+  /**
+   * @param params share, budgets, critic and PG operator.
+   * @param conditioning the Conditioning part. @param targets the Target values part.
+   * @param intrinsic the intrinsic reward's parameters (used when it is built at setup).
+   * @throws ConfigError on an invalid parameter.
+   */
+  explicit GradientEmitter(GradientEmitterParams params = {}, Cond conditioning = Cond(),
+                           Targets targets = Targets(), intrinsic_params_type intrinsic = {})
+      : gp_(std::move(params)),
+        conditioning_(std::move(conditioning)),
+        targets_(std::move(targets)),
+        intrinsic_params_(std::move(intrinsic)) {
+    if (!(gp_.share >= 0.0 && gp_.share <= 1.0)) {
+      throw ConfigError("GradientEmitter: share must be in [0, 1], got " + std::to_string(gp_.share));
+    }
+    if (gp_.batch_size == 0) throw ConfigError("GradientEmitter: batch_size must be positive");
+    if (!(gp_.intrinsic_weight >= 0.0) || !std::isfinite(gp_.intrinsic_weight)) {
+      throw ConfigError("GradientEmitter: intrinsic_weight (lambda) must be finite and >= 0");
+    }
+    if (!std::isfinite(gp_.reward_offset)) throw ConfigError("GradientEmitter: reward_offset must be finite");
+  }
+
+  /// The shared parameters.
+  [[nodiscard]] const GradientEmitterParams& gradient_params() const noexcept { return gp_; }
+  /// This emitter's share of each batch (the loop apportions the batch, see apportion()).
+  [[nodiscard]] double share() const noexcept { return gp_.share; }
+  /// The replay buffer needs every offspring's transitions.
+  [[nodiscard]] bool needs_transitions() const noexcept { return true; }
+
+  /**
+   * @brief Builds buffer, critic, the Target values part, the intrinsic reward and the PG
+   * operator for the loop's teams (weights drawn in that order).
+   * @param ctx the loop context (environment sizes and team layout). @param rng initial weights.
+   */
+  template <class Ctx>
+  void setup(Ctx& ctx, Rng& rng) {
+    const auto& env = ctx.environment;
+    const std::size_t f = env.feature_size();
+    rl::ReplayBufferLayout layout = detail::buffer_layout(env, 0);
+    conditioning_.setup(f, layout);
+    buffer_ = std::make_unique<rl::ReplayBuffer<float>>(layout, gp_.buffer_capacity);
+    rl::TwinCriticParams critic = gp_.critic;
+    critic.conditioning_size = conditioning_.conditioning_size(f);
+    critic_ = std::make_unique<rl::TwinCritic<float>>(layout.state_size, layout.action_size, critic, rng);
+    targets_.setup(ctx.layout, critic.conditioning_size, rng);
+    const std::size_t x_size = layout.state_size + layout.action_size;
+    using P = intrinsic_params_type;
+    if constexpr (std::is_constructible_v<Intrinsic, std::size_t, std::size_t, Rng&, const P&>) {
+      intrinsic_ = std::make_unique<Intrinsic>(x_size, f, rng, intrinsic_params_);
+    } else if constexpr (std::is_constructible_v<Intrinsic, std::size_t, const P&>) {
+      intrinsic_ = std::make_unique<Intrinsic>(layout.feature_size, intrinsic_params_);
+    } else if constexpr (std::is_constructible_v<Intrinsic, const P&>) {
+      intrinsic_ = std::make_unique<Intrinsic>(intrinsic_params_);
+    } else {
+      intrinsic_ = std::make_unique<Intrinsic>();
+    }
+    pg_ = std::make_unique<variation::PolicyGradient<float>>(ctx.layout, gp_.policy_gradient);
+  }
+
+  /**
+   * @brief `critic_steps` critic steps (and the parts' steps beside them; see the class).
+   * @param ctx the loop context (archive, thread pool).
+   * @param rng batches, conditioning, candidates, intrinsic draws and smoothing noise.
+   */
+  template <class Ctx>
+  void prepare(Ctx& ctx, Rng& rng) {
+    require_setup();
+    targets_.begin_prepare();
+    if (!trainable() || !targets_.ready(ctx.archive)) return;
+    parallel::ThreadPool* pool = &ctx.pool;
+    GradientStats s;
+    double intrinsic = 0;
+    const std::size_t steps = gp_.critic_steps;
+    std::size_t cur = 0;
+    if (steps > 0) intrinsic += draw_batch(batches_[cur], rng, true);
+    for (std::size_t k = 0; k < steps; ++k) {
+      const rl::Batch<float>& batch = batches_[cur];
+      td_targets_impl(ctx.archive, batch, rng, y_, pool, true);
+      const bool more = k + 1 < steps;
+      rl::Batch<float>& next = batches_[1 - cur];
+      double next_intrinsic = 0;
+      if (more) next_intrinsic = draw_batch(next, rng, false);
+      s.critic_loss += critic_->update(batch.states, batch.actions, d_, y_, pool, targets_.critic_update(), [&] {
+        if constexpr (detail::SplitTrainableReward<Intrinsic>) {
+          if (more) next_intrinsic = intrinsic_->train(next, std::span<const std::size_t>(perm_));
+        }
+      });
+      if (more) intrinsic += next_intrinsic;
+      ++s.critic_steps;
+      double q = 0;
+      if (targets_.after_critic_step(*critic_, batch, d_, q) > 0) {
+        s.actor_q += q;
+        ++s.actor_steps;
+      }
+      cur = 1 - cur;
+    }
+    if (s.critic_steps > 0) {
+      s.critic_loss /= static_cast<double>(s.critic_steps);
+      if constexpr (intrinsic_trains) s.intrinsic = intrinsic / static_cast<double>(s.critic_steps);
+    }
+    if (s.actor_steps > 0) s.actor_q /= static_cast<double>(s.actor_steps);
+    last_stats_ = s;
+  }
+
+  /**
+   * @brief The TD targets of one critic step for `batch` with the step's conditioning given:
+   * y = r' + gamma (1 - done) V(s') (steps 2-4 of prepare()), so that the target's parts
+   * can be checked on a fixed batch.
+   * @param archive the elites (archive targets choose among them).
+   * @param batch transitions sampled from buffer().
+   * @param d the critic's conditioning (conditioning_size x n, empty for a plain critic).
+   * @param targets the step's target descriptors (MIQD: fd*, F x 1).
+   * @param rng candidates' and smoothing noise's stream.
+   * @param y output, 1 x batch.size().
+   * @param pool runs the target heads, or nullptr.
+   */
+  template <class Archive>
+  void td_targets(const Archive& archive, const rl::Batch<float>& batch, const MatrixX<float>& d,
+                  const MatrixX<float>& targets, Rng& rng, MatrixX<float>& y,
+                  parallel::ThreadPool* pool = nullptr) {
+    require_setup();
+    d_ = d;
+    targets_matrix_ = targets;
+    td_targets_impl(archive, batch, rng, y, pool, false);
+  }
+
+  /**
+   * @brief The reward the critic learns from, r' (RewardUse), for `batch` and the step's
+   * target descriptors.
+   * @param batch a batch of buffer(). @param targets target descriptors (see Conditioning).
+   * @param out 1 x batch.size().
+   */
+  void critic_rewards(const rl::Batch<float>& batch, const MatrixX<float>& targets, MatrixX<float>& out) const {
+    require_setup();
+    const auto n = static_cast<Eigen::Index>(batch.size());
+    if constexpr (Use == RewardUse::none) {
+      out = batch.rewards;
+    } else if constexpr (Use == RewardUse::add) {
+      out = batch.rewards;
+      if (gp_.intrinsic_weight > 0) {
+        bonus_.resize(1, n);
+        intrinsic_->rewards(batch, targets, bonus_);
+        out += static_cast<float>(gp_.intrinsic_weight) * bonus_;
+      }
+    } else if constexpr (Use == RewardUse::replace) {
+      out = batch.rewards;
+      intrinsic_->rewards(batch, targets, out);
+    } else {
+      out.resize(1, n);
+      intrinsic_->rewards(batch, targets, out);
+      out.array() *= (batch.rewards.array() + static_cast<float>(gp_.reward_offset)).cwiseMax(0.0f);
+    }
+  }
+
+  /**
+   * @brief PG children, then the injected actors, into columns [first, first + count).
+   * @param ctx the loop context (archive, thread pool).
+   * @param rng parents, their targets, injected descriptors and PG batches.
+   * @param out the batch, one team per column. @param first first column.
+   * @param count number of offspring.
+   */
+  template <class Ctx>
+  void emit(Ctx& ctx, Rng& rng, MatrixX<float>& out, std::size_t first, std::size_t count) {
+    require_setup();
+    if constexpr (requires { conditioning_.clear(); }) conditioning_.clear();
+    if (count == 0) return;
+    const auto& archive = ctx.archive;
+    const std::size_t n_injected = targets_.injected(count);
+    const std::size_t n_pg = count - n_injected;
+    const auto size = static_cast<Eigen::Index>(archive.solution_size());
+    if (n_pg > 0) {
+      MatrixX<float> parents(size, static_cast<Eigen::Index>(n_pg));
+      const auto cells = archive.sample(rng, n_pg);
+      for (std::size_t c = 0; c < n_pg; ++c) {
+        parents.col(static_cast<Eigen::Index>(c)) = ConstVectorMap<float>(archive.solution(cells[c]).data(), size);
+      }
+      conditioning_.offspring_targets(archive, std::span<const std::size_t>(cells), rng, offspring_targets_, first);
+      auto children = out.middleCols(static_cast<Eigen::Index>(first), static_cast<Eigen::Index>(n_pg));
+      if (trainable()) {
+        const Rng pg_rng = rng.split(0);
+        pg_->apply_batch(pg_rng, parents, children, *critic_, *buffer_, ctx.pool, offspring_targets_);
+      } else {
+        children = parents;
+      }
+    }
+    for (std::size_t c = 0; c < n_injected; ++c) {
+      const std::size_t column = first + n_pg + c;
+      targets_.inject(conditioning_, archive, rng, column,
+                      std::span<float>(out.col(static_cast<Eigen::Index>(column)).data(),
+                                       static_cast<std::size_t>(size)));
+    }
+  }
+
+  /**
+   * @brief Adds every valid episode of the batch to the buffer (and to an intrinsic reward
+   * that keeps descriptors).
+   * @param ctx the loop context (unused). @param batch the teams (unused).
+   * @param results their results, with transitions, one per column.
+   */
+  template <class Ctx, class Batch, class Results>
+  void observe(Ctx& ctx, const Batch& batch, const Results& results) {
+    (void)ctx;
+    (void)batch;
+    require_setup();
+    for (std::size_t j = 0; j < results.size(); ++j) {
+      const auto& r = results[j];
+      if (!r.valid || r.transitions.steps == 0) continue;
+      const MatrixX<float>* step = conditioning_.record(j, r, *buffer_);
+      if constexpr (requires { intrinsic_->add(*step); }) {
+        if (step != nullptr) {
+          intrinsic_->add(*step);
+        } else {
+          const auto& tr = r.transitions;
+          intrinsic_->add(ConstMatrixMap<float>(tr.features.data(), static_cast<Eigen::Index>(tr.feature_size),
+                                                static_cast<Eigen::Index>(tr.steps)));
+        }
+      }
+    }
+    if constexpr (requires { conditioning_.clear(); }) conditioning_.clear();
+  }
+
+  /// The replay buffer (after setup()).
+  [[nodiscard]] const rl::ReplayBuffer<float>& buffer() const { require_setup(); return *buffer_; }
+  /// The twin critic (after setup()).
+  [[nodiscard]] const rl::TwinCritic<float>& critic() const { require_setup(); return *critic_; }
+  /// The intrinsic reward (after setup()).
+  [[nodiscard]] const Intrinsic& intrinsic() const { require_setup(); return *intrinsic_; }
+  /// The Conditioning part.
+  [[nodiscard]] const Cond& conditioning() const noexcept { return conditioning_; }
+  /// The Target values part.
+  [[nodiscard]] const Targets& targets() const noexcept { return targets_; }
+  /// The Target values part (e.g. to query its candidates on an archive).
+  [[nodiscard]] Targets& targets() noexcept { return targets_; }
+  /// What the last prepare() that trained did.
+  [[nodiscard]] const GradientStats& last_stats() const noexcept { return last_stats_; }
+
+  /// Writes buffer, critic, the Target values part's actor and the intrinsic reward's state.
+  void save(std::ostream& os) const {
+    require_setup();
+    buffer_->save(os);
+    critic_->save(os);
+    if constexpr (requires { targets_.save(os); }) targets_.save(os);
+    if constexpr (requires { intrinsic_->save(os); }) intrinsic_->save(os);
+  }
+
+  /// Restores what save() wrote. @throws miqd::FormatError on a truncated or foreign stream.
+  void load(std::istream& is) {
+    require_setup();
+    auto buffer = rl::ReplayBuffer<float>::load(is);
+    if (!(buffer.layout() == buffer_->layout())) {
+      throw FormatError("GradientEmitter::load: the saved replay buffer has another layout");
+    }
+    critic_->load(is);
+    if constexpr (requires { targets_.load(is); }) targets_.load(is);
+    if constexpr (requires { intrinsic_->load(is); }) intrinsic_->load(is);
+    *buffer_ = std::move(buffer);
+  }
+
+ private:
+  // Samples a batch and takes the intrinsic reward's random draws for it; a reward whose
+  // step does not split trains here, and so does a split one when `train_now` (the first
+  // batch, with no critic step beside). Returns the training estimate of a step taken here.
+  double draw_batch(rl::Batch<float>& batch, Rng& rng, bool train_now) {
+    buffer_->sample(batch, gp_.batch_size, rng);
+    if constexpr (detail::SplitTrainableReward<Intrinsic>) {
+      intrinsic_->draw_marginals(batch.size(), rng, perm_);
+      if (train_now) return intrinsic_->train(batch, std::span<const std::size_t>(perm_));
+    } else if constexpr (intrinsic::TrainableIntrinsicReward<Intrinsic>) {
+      return intrinsic_->train(batch, rng);
+    }
+    return 0.0;
+  }
+
+  // Steps 1-4 of a critic step: conditioning (when `condition`), candidates, reward, TD targets.
+  template <class Archive>
+  void td_targets_impl(const Archive& archive, const rl::Batch<float>& batch, Rng& rng, MatrixX<float>& y,
+                       parallel::ThreadPool* pool, bool condition) {
+    if (condition) conditioning_.condition(batch, rng, d_, targets_matrix_);
+    targets_.choose(archive, targets_matrix_, rng);
+    critic_rewards(batch, targets_matrix_, rewards_);
+    rl::td_targets(*critic_, batch, d_, rewards_, targets_, rng, next_, y, pool);
+  }
+
+  bool trainable() const {
+    return buffer_->size() >= gp_.batch_size && buffer_->size() >= gp_.policy_gradient.batch_size;
+  }
+  void require_setup() const {
+    if (!buffer_) throw Error("GradientEmitter: used before setup() (it is called by QdLoop's constructor)");
+  }
+
+  GradientEmitterParams gp_;
+  Cond conditioning_;
+  Targets targets_;
+  intrinsic_params_type intrinsic_params_;
+  std::unique_ptr<rl::ReplayBuffer<float>> buffer_;
+  std::unique_ptr<rl::TwinCritic<float>> critic_;
+  std::unique_ptr<Intrinsic> intrinsic_;
+  std::unique_ptr<variation::PolicyGradient<float>> pg_;
+  std::array<rl::Batch<float>, 2> batches_;  // step k's batch and step k + 1's
+  std::vector<std::size_t> perm_;            // a split intrinsic reward's draws for the next batch
+  MatrixX<float> d_, targets_matrix_, rewards_, next_, y_, offspring_targets_;
+  mutable MatrixX<float> bonus_;  // scratch of critic_rewards()
+  GradientStats last_stats_{};
+};
+
+}  // namespace miqd::algorithm
