@@ -15,9 +15,14 @@
 // work. Ctrl-C or SIGTERM finishes the current iteration, checkpoints and exits 130 / 143
 // with the command that resumes; a second signal exits at once (the last checkpoint stays
 // valid: every file is replaced atomically).
+//
+// Built with MIQD_RUN_MPI (the miqd-run-mpi program, -DMIQD_WITH_MPI=ON) it runs under
+// mpirun: rank 0 is this program, every other rank evaluates its share of each batch
+// (run/mpi.hpp, docs/pages/cluster.md).
 #include <chrono>
 #include <csignal>
 #include <new>
+#include <optional>
 #include <stdexcept>
 #include <system_error>
 #include <cstdio>
@@ -355,9 +360,8 @@ int evaluate(const run::EvaluateRequest& request) {
   });
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
+/// The program on one process, or on rank 0 of miqd-run-mpi.
+int run_main(int argc, char** argv) {
   try {
     const run::CommandLine cl = run::parse_command_line(argc, argv, run::task_names());
     switch (cl.command) {
@@ -389,4 +393,54 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "miqd-run: error: %s\n", e.what());
     return 1;
   }
+}
+
+#ifdef MIQD_RUN_MPI
+/// Every rank of miqd-run-mpi but 0: evaluates its share of each batch of the run rank 0
+/// trains, until rank 0's loop is gone. It parses the same command line quietly (rank 0
+/// reports what is wrong with it) and serves only a training run.
+int serve_rank(int argc, char** argv, int rank) {
+  if (std::freopen("/dev/null", "w", stdout) == nullptr) return 1;
+  std::optional<run::CommandLine> cl;
+  try {
+    cl = run::parse_command_line(argc, argv, run::task_names());
+  } catch (const std::exception&) {
+    return 2;
+  }
+  if (cl->command != run::CommandLine::Command::train) return 0;
+  try {
+    return run::with_task(cl->config.task, cl->config.episode_length, [&](auto env, const std::vector<std::string>&) {
+      miqd::parallel::MpiEvaluator<decltype(env)>::serve(env, cl->config.threads);
+      return 0;
+    });
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "miqd-run (rank %d): error: %s\n", rank, e.what());
+    return 1;
+  }
+}
+#endif
+
+}  // namespace
+
+int main(int argc, char** argv) {
+#ifdef MIQD_RUN_MPI
+  std::optional<miqd::parallel::MpiSession> mpi;
+  try {
+    mpi.emplace(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "miqd-run: %s\n", e.what());
+    return 1;
+  }
+  if (mpi->rank() != 0) {
+    const int rc = serve_rank(argc, argv, mpi->rank());
+    if (rc == 1) MPI_Abort(MPI_COMM_WORLD, rc);  // a failure of this rank alone ends the job
+    return rc;
+  }
+  const int rc = run_main(argc, argv);
+  // The other ranks may be waiting for a loop that never started or that failed: end the job.
+  if (rc != 0 && mpi->size() > 1) MPI_Abort(MPI_COMM_WORLD, rc);
+  return rc;
+#else
+  return run_main(argc, argv);
+#endif
 }

@@ -157,6 +157,17 @@ if(MIQD_BUILD_EXAMPLES)
       COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/consumer/miqd_run_cli.sh ${group}
         $<TARGET_FILE:miqd-run> ${CMAKE_CURRENT_BINARY_DIR}/miqd_run_cli_${group})
   endforeach()
+  # miqd-run-mpi under mpirun (docs/pages/cluster.md): the same run folder as one process on
+  # 1, 2 and 3 ranks; a worker killed or hung mid-run ends the job naming it, and --resume
+  # on another number of ranks ends exactly as the uninterrupted run.
+  if(MIQD_WITH_MPI)
+    foreach(group same kill hang)
+      add_test(NAME miqd_run_mpi_${group}
+        COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/consumer/miqd_run_mpi.sh ${group}
+          $<TARGET_FILE:miqd-run> $<TARGET_FILE:miqd-run-mpi> ${MPIEXEC_EXECUTABLE}
+          ${CMAKE_CURRENT_BINARY_DIR}/miqd_run_mpi_${group})
+    endforeach()
+  endif()
 endif()
 
 # The archive files read by numpy (docs/pages/formats.md): the page's example computes the

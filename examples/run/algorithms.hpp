@@ -21,7 +21,21 @@
 #include <miqd/archive/cvt.hpp>
 #include <miqd/archive/grid.hpp>
 
+#include "run/mpi.hpp"
+
 namespace run {
+
+#ifndef MIQD_RUN_MPI
+/// The loop type miqd-run runs for the alias `Algo`: the alias itself (miqd-run-mpi
+/// evaluates the same bundle over MPI, see run/mpi.hpp).
+template <class Algo>
+struct run_loop {
+  using type = Algo;
+};
+#endif
+/// Shorthand for run_loop<Algo>::type.
+template <class Algo>
+using run_loop_t = typename run_loop<Algo>::type;
 
 /// An algorithm miqd-run offers: its --algo name and one line of description.
 struct AlgorithmInfo {
@@ -94,12 +108,12 @@ int with_algorithm(const std::string& name, const miqd::algorithm::LoopParams& p
   if (name == "map-elites") {
     auto ga = settings.ga;
     ga.share = 1.0;
-    alg::MapElitesMA<Env, Archive> algo(params, std::move(env), std::move(archive),
+    run_loop_t<alg::MapElitesMA<Env, Archive>> algo(params, std::move(env), std::move(archive),
                                         std::tuple<alg::GaEmitter>(alg::GaEmitter(ga)));
     return use(algo);
   }
   if (name == "pga-me") {
-    alg::PgaMapElitesMA<Env, Archive> algo(params, std::move(env), std::move(archive),
+    run_loop_t<alg::PgaMapElitesMA<Env, Archive>> algo(params, std::move(env), std::move(archive),
                                            alg::pga_me_emitters(settings.pg, settings.ga));
     return use(algo);
   }
@@ -110,7 +124,7 @@ int with_algorithm(const std::string& name, const miqd::algorithm::LoopParams& p
     diversity.share = 0.33;
     auto ga = settings.ga;
     ga.share = 0.33;
-    alg::QdPgMA<Env, Archive> algo(params, std::move(env), std::move(archive),
+    run_loop_t<alg::QdPgMA<Env, Archive>> algo(params, std::move(env), std::move(archive),
                                    alg::qd_pg_emitters(quality, diversity, ga));
     return use(algo);
   }
@@ -122,7 +136,7 @@ int with_algorithm(const std::string& name, const miqd::algorithm::LoopParams& p
     if (dcg.reward_offset == 0.0 && params.fitness_offset < 0.0 && steps > 0) {
       dcg.reward_offset = -params.fitness_offset / steps;
     }
-    alg::DcgMapElitesMA<Env, Archive> algo(params, std::move(env), std::move(archive),
+    run_loop_t<alg::DcgMapElitesMA<Env, Archive>> algo(params, std::move(env), std::move(archive),
                                            alg::dcg_me_emitters(dcg, settings.ga));
     return use(algo);
   }
@@ -138,10 +152,10 @@ int with_algorithm(const std::string& name, const miqd::algorithm::LoopParams& p
         return Descriptor();
       }
     }();
-    Algo algo(params, std::move(env), std::move(archive),
-              alg::miqd_emitters(Gradient(settings.miqd, std::move(descriptor),
-                                          Candidates(settings.target_teams)),
-                                 settings.cem, settings.ga));
+    run_loop_t<Algo> algo(params, std::move(env), std::move(archive),
+                          alg::miqd_emitters(Gradient(settings.miqd, std::move(descriptor),
+                                                      Candidates(settings.target_teams)),
+                                             settings.cem, settings.ga));
     return use(algo);
   };
   if (name == "miqd") return miqd(std::type_identity<alg::Miqd<Env, Archive>>{});

@@ -299,6 +299,7 @@ class MpiEvaluator {
 
   /// Tells every other rank to return from serve().
   ~MpiEvaluator() {
+    release_pending();
     io::BinaryWriter stop;
     stop.put(detail::kMpiStop);
     const auto bytes = stop.take();
@@ -325,7 +326,11 @@ class MpiEvaluator {
     const auto rows = static_cast<std::size_t>(teams.rows());
     miqd::detail::check_size("MpiEvaluator::evaluate_teams: team vector size (rows)", rows,
                              layout.num_parameters());
-    // The workers' shares first, so that they run while rank 0 runs its own.
+    // The workers' shares first, so that they run while rank 0 runs its own. The sends do
+    // not block: a worker that stopped reading (hung) must not hold rank 0 past the
+    // deadline of its wait for results below. Their buffers live in pending_ until done.
+    release_pending();
+    pending_.reserve(static_cast<std::size_t>(ranks_));
     for (int r = 1; r < ranks_; ++r) {
       const auto [first, end] = mpi_share(n, r, ranks_);
       if (first == end) continue;
@@ -337,11 +342,17 @@ class MpiEvaluator {
       detail::put_layout(command, layout);
       detail::put_options(command, options);
       for (const auto word : root.state()) command.put(word);
-      detail::mpi_send_bytes(command.take(), r, detail::kMpiTagCommand, MPI_COMM_WORLD);
-      detail::mpi_check(MPI_Send(teams.col(static_cast<Eigen::Index>(first)).data(),
-                                 static_cast<int>((end - first) * rows), MPI_FLOAT, r, detail::kMpiTagTeams,
-                                 MPI_COMM_WORLD),
-                        "MPI_Send (teams)");
+      auto& p = pending_.emplace_back();
+      p.rank = r;
+      p.command = command.take();
+      const float* share = teams.col(static_cast<Eigen::Index>(first)).data();
+      p.teams.assign(share, share + (end - first) * rows);
+      detail::mpi_check(MPI_Isend(p.command.data(), static_cast<int>(p.command.size()), MPI_BYTE, r,
+                                  detail::kMpiTagCommand, MPI_COMM_WORLD, &p.requests[0]),
+                        "MPI_Isend (command)");
+      detail::mpi_check(MPI_Isend(p.teams.data(), static_cast<int>(p.teams.size()), MPI_FLOAT, r,
+                                  detail::kMpiTagTeams, MPI_COMM_WORLD, &p.requests[1]),
+                        "MPI_Isend (teams)");
     }
     std::vector<env::EpisodeResult> results(n);
     const auto [first0, end0] = mpi_share(n, 0, ranks_);
@@ -363,6 +374,11 @@ class MpiEvaluator {
       for (std::size_t j = first; j < end; ++j) results[j] = detail::get_result(reader);
       reader.expect_end();
     }
+    // Every worker has answered, so it has received what was sent to it.
+    for (auto& p : pending_) {
+      detail::mpi_check(MPI_Waitall(2, p.requests.data(), MPI_STATUSES_IGNORE), "MPI_Waitall (sends)");
+    }
+    pending_.clear();
     return results;
   }
 
@@ -415,8 +431,34 @@ class MpiEvaluator {
   }
 
  private:
+  // The buffers of one worker's non-blocking sends, kept until they complete.
+  struct PendingSend {
+    int rank = 0;
+    std::vector<std::uint8_t> command;
+    std::vector<float> teams;
+    std::array<MPI_Request, 2> requests{MPI_REQUEST_NULL, MPI_REQUEST_NULL};
+  };
+
+  // Sends left incomplete by a batch that failed (a worker that never read them) are
+  // cancelled, so that their buffers can go.
+  void release_pending() noexcept {
+    for (auto& p : pending_) {
+      for (auto& request : p.requests) {
+        if (request == MPI_REQUEST_NULL) continue;
+        int done = 0;
+        MPI_Test(&request, &done, MPI_STATUS_IGNORE);
+        if (!done) {
+          MPI_Cancel(&request);
+          MPI_Request_free(&request);
+        }
+      }
+    }
+    pending_.clear();
+  }
+
   Evaluator<E> local_;
   MpiParams params_;
+  std::vector<PendingSend> pending_;
   int rank_ = 0;
   int ranks_ = 1;
 };
