@@ -21,7 +21,9 @@
 #include <miqd/archive/cvt.hpp>
 #include <miqd/archive/grid.hpp>
 
+#ifdef MIQD_RUN_MPI
 #include "run/mpi.hpp"
+#endif
 
 namespace run {
 

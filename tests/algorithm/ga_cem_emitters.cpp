@@ -4,6 +4,7 @@
 #include <miqd/algorithm/cem_emitter.hpp>
 #include <miqd/algorithm/ga_emitter.hpp>
 #include <miqd/env/rollout.hpp>
+#include <miqd/variation/gaussian.hpp>
 
 #include <cmath>
 #include <cstddef>
@@ -63,6 +64,32 @@ TEST_CASE("GaEmitter: without crossover every child is an elite, drawn uniformly
   for (double k : count) chi2 += (k - n / 16.0) * (k - n / 16.0) / (n / 16.0);
   INFO("chi-square " << chi2);
   CHECK(chi2 < 37.7);
+}
+
+TEST_CASE("BasicGaEmitter<Gaussian>: one elite, no crossover: child - elite ~ N(0, sigma^2)") {
+  KnownElites known(2, 1);
+  miqd::algorithm::BasicGaEmitter<miqd::variation::Gaussian> ga({.share = 1.0, .crossover_probability = 0.0},
+                                                                miqd::variation::Gaussian({.sigma = 0.3}));
+  auto ctx = known.context();
+  miqd::Rng rng(17);
+  const auto size = static_cast<Eigen::Index>(known.layout.num_parameters());
+  MatrixX<float> out(size, 400);
+  ga.emit(ctx, rng, out, 0, 400);
+  const auto elite = known.archive.solution(known.archive.occupied_cells()[0]);
+  double sum = 0, sum2 = 0;
+  for (Eigen::Index c = 0; c < out.cols(); ++c) {
+    for (Eigen::Index k = 0; k < size; ++k) {
+      const double d = static_cast<double>(out(k, c)) - static_cast<double>(elite[static_cast<std::size_t>(k)]);
+      sum += d;
+      sum2 += d * d;
+    }
+  }
+  const double n = static_cast<double>(out.size());
+  const double mean = sum / n, sd = std::sqrt(sum2 / n - mean * mean);
+  INFO("mean " << mean << ", sd " << sd << " over " << n << " draws");
+  // n is ~10^4: the mean's standard error is 0.3 / 100, the sd's about 0.3 / 140.
+  CHECK(std::abs(mean) < 0.012);
+  CHECK(std::abs(sd - 0.3) < 0.01);
 }
 
 TEST_CASE("GaEmitter: crossover_probability is the share of children that mix two teams") {

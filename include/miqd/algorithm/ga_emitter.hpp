@@ -1,52 +1,70 @@
 /**
  * @file
- * @brief algorithm::GaEmitter: MAP-Elites' genetic variation for teams (team crossover, then
- * Iso+LineDD mutation).
+ * @brief algorithm::BasicGaEmitter: MAP-Elites' genetic variation for teams (team
+ * crossover, then a mutation operator), and algorithm::GaEmitter, the one with Iso+LineDD.
  */
 #pragma once
 
 #include <cmath>
+#include <concepts>
 #include <cstddef>
 #include <span>
+#include <utility>
+#include <vector>
 
 #include <miqd/algorithm/context.hpp>
 #include <miqd/core/eigen.hpp>
 #include <miqd/core/error.hpp>
 #include <miqd/core/rng.hpp>
+#include <miqd/variation/concepts.hpp>
 #include <miqd/variation/iso_line.hpp>
 #include <miqd/variation/team_crossover.hpp>
 
 namespace miqd::algorithm {
 
-/// @brief Hyper-parameters of algorithm::GaEmitter.
+/// @brief Hyper-parameters of algorithm::BasicGaEmitter.
 struct GaEmitterParams {
   double share = 1.0;                      ///< fraction of each batch this emitter fills (the loop apportions the batch by largest remainder)
   double crossover_probability = 0.5;      ///< chance that a child first swaps agents with a second parent (eq. 16)
   variation::TeamCrossoverParams crossover{};  ///< which agents are swapped
-  variation::IsoLineParams mutation{};     ///< Iso+LineDD sigmas (PGA-ME defaults 0.005 / 0.05)
+  variation::IsoLineParams mutation{};     ///< Iso+LineDD sigmas (PGA-ME defaults 0.005 / 0.05), for GaEmitter's IsoLine
 };
 
 /**
  * @brief Genetic offspring for teams: uniform parents from the archive, team crossover
- * (MIQD paper eq. 16) with probability `crossover_probability`, then Iso+LineDD mutation
- * (Vassiliades & Mouret, 2018) towards a third elite.
+ * (MIQD paper eq. 16) with probability `crossover_probability`, then the `Mutation`
+ * operator towards a third elite.
  *
  * Each child is produced as follows: draw parents x, y and z uniformly (with replacement)
  * from the archive's occupied cells; with probability `crossover_probability` replace x by
- * the first child of TeamCrossover(x, y); then child = x + iso * N(0, I) + line * N(0, 1) *
- * (z - x). Drawing the line partner independently of the crossover partner keeps the line
- * direction non-zero on the agents that the crossover copied.
+ * the first child of TeamCrossover(x, y); then child = mutation.vary(x, z). With
+ * variation::IsoLine (GaEmitter, Vassiliades & Mouret, 2018) that is x + iso * N(0, I) +
+ * line * N(0, 1) * (z - x); drawing the line partner independently of the crossover
+ * partner keeps the line direction non-zero on the agents that the crossover copied. With
+ * variation::Gaussian it is x + sigma * N(0, I), the classic MAP-Elites operator.
+ *
+ * @tparam Mutation a variation::Variation (IsoLine, Gaussian or your own).
  *
  * @code{.cpp}
  * miqd::algorithm::GaEmitter ga({.share = 0.5});
+ * miqd::algorithm::BasicGaEmitter<miqd::variation::Gaussian> gauss({.share = 0.5},
+ *                                                                 miqd::variation::Gaussian({.sigma = 0.02}));
  * @endcode
  *
  * Models algorithm::Emitter. Stateless across iterations, so nothing to checkpoint.
  */
-class GaEmitter {
+template <variation::Variation Mutation = variation::IsoLine>
+class BasicGaEmitter {
  public:
-  /// @param params share of the batch and variation parameters.
-  explicit GaEmitter(GaEmitterParams params = {}) : p_(params), mutation_(params.mutation) {
+  using mutation_type = Mutation;  ///< the operator after the crossover
+
+  /// @param params share of the batch and variation parameters (`mutation` builds the IsoLine).
+  explicit BasicGaEmitter(GaEmitterParams params = {})
+    requires std::constructible_from<Mutation, variation::IsoLineParams>
+      : BasicGaEmitter(params, Mutation(params.mutation)) {}
+
+  /// @param params share of the batch and crossover. @param mutation the mutation operator.
+  BasicGaEmitter(GaEmitterParams params, Mutation mutation) : p_(params), mutation_(std::move(mutation)) {
     if (!(p_.share >= 0.0 && p_.share <= 1.0)) {
       throw ConfigError("GaEmitter: share must be in [0, 1], got " + std::to_string(p_.share));
     }
@@ -58,6 +76,8 @@ class GaEmitter {
 
   /// The parameters.
   [[nodiscard]] const GaEmitterParams& params() const noexcept { return p_; }
+  /// The mutation operator.
+  [[nodiscard]] const Mutation& mutation() const noexcept { return mutation_; }
 
   /// This emitter's share of each batch (the loop apportions the batch, see apportion()).
   [[nodiscard]] double share() const noexcept { return p_.share; }
@@ -101,7 +121,10 @@ class GaEmitter {
 
  private:
   GaEmitterParams p_;
-  variation::IsoLine mutation_;
+  Mutation mutation_;
 };
+
+/// @brief MAP-Elites' genetic emitter as PGA-ME ships it: team crossover, then Iso+LineDD.
+using GaEmitter = BasicGaEmitter<variation::IsoLine>;
 
 }  // namespace miqd::algorithm

@@ -145,8 +145,9 @@ concept SplitTrainableReward =
  * before. Results are combined on the caller in a fixed order, so every network and
  * statistic is bit for bit the same for any thread count.
  *
- * Until the buffer holds one training batch (and, for archive targets, the archive one
- * elite), prepare() does nothing and emit() copies the parents unchanged.
+ * Until the buffer holds one training batch, prepare() does nothing and emit() copies the
+ * parents unchanged (injected actors are still injected); archive targets also wait for
+ * the archive's first elite before the critic trains.
  *
  * Models algorithm::Emitter; buffer, critic, a learned actor and a learned intrinsic
  * reward are checkpointed with save()/load().
