@@ -396,6 +396,8 @@ class QdLoop {
 
   /// The archive of elites.
   [[nodiscard]] const archive_type& archive() const noexcept { return archive_; }
+  /// The evaluator (e.g. to read what an MPI evaluator sent).
+  [[nodiscard]] const evaluator_type& evaluator() const noexcept { return evaluator_; }
   /// The emitters (e.g. to read a critic's loss).
   [[nodiscard]] emitters_type& emitters() noexcept { return emitters_; }
   /// Offspring of each emitter per iteration, in bundle order: the batch apportioned over

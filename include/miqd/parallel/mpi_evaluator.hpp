@@ -310,6 +310,10 @@ class MpiEvaluator {
 
   /// @brief Number of processes the batches are spread over.
   [[nodiscard]] int ranks() const noexcept { return ranks_; }
+  /// @brief Bytes rank 0 has sent to the other ranks (commands and teams) since construction.
+  [[nodiscard]] std::uint64_t bytes_sent() const noexcept { return bytes_sent_; }
+  /// @brief Bytes rank 0 has received from the other ranks (results) since construction.
+  [[nodiscard]] std::uint64_t bytes_received() const noexcept { return bytes_received_; }
 
   /**
    * @brief Evaluates the columns of `teams` over all ranks (algorithm::BatchEvaluator).
@@ -353,6 +357,7 @@ class MpiEvaluator {
       detail::mpi_check(MPI_Isend(p.teams.data(), static_cast<int>(p.teams.size()), MPI_FLOAT, r,
                                   detail::kMpiTagTeams, MPI_COMM_WORLD, &p.requests[1]),
                         "MPI_Isend (teams)");
+      bytes_sent_ += p.command.size() + p.teams.size() * sizeof(float);
     }
     std::vector<env::EpisodeResult> results(n);
     const auto [first0, end0] = mpi_share(n, 0, ranks_);
@@ -367,6 +372,7 @@ class MpiEvaluator {
         throw Error("MpiEvaluator: rank " + std::to_string(r) + " sent no results within " +
                     std::to_string(params_.timeout_seconds) + " s (dead or hung); the run stops here");
       }
+      bytes_received_ += bytes.size();
       io::BinaryReader reader(bytes, "MpiEvaluator: results of rank " + std::to_string(r));
       if (reader.get<std::uint8_t>() == detail::kMpiFailed) {
         throw Error("MpiEvaluator: rank " + std::to_string(r) + " failed: " + reader.get_string());
@@ -459,6 +465,7 @@ class MpiEvaluator {
   Evaluator<E> local_;
   MpiParams params_;
   std::vector<PendingSend> pending_;
+  std::uint64_t bytes_sent_ = 0, bytes_received_ = 0;
   int rank_ = 0;
   int ranks_ = 1;
 };
