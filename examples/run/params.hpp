@@ -201,6 +201,7 @@ void fields_miqd(V& v, S& s) {
   v("buffer_capacity", p.buffer_capacity);
   v("mi_weight", p.mi_weight);
   v("target", p.target);
+  v("target_groups", p.target_groups);
   v("half_window", s.fragments.half_window);
   v("target_teams", s.target_teams);
   v.object("critic", [&](auto& c) { fields_critic(c, p.critic); });

@@ -38,6 +38,10 @@ struct MiqdEmitterParams {
   std::size_t buffer_capacity = rl::ReplayBuffer<>::default_capacity;  ///< replay buffer size (1e6)
   double mi_weight = 1.0;             ///< lambda of y = r + lambda I(s,u;fd*) + ...: 1 as in the paper's eq. 8
   TargetDescriptor target = TargetDescriptor::archive_elite;  ///< how fd* of an offspring is drawn
+  /// fd* per critic batch: 1 (the default) one for the whole batch; G > 1 one per run of
+  /// batch_size / G consecutive transitions (drawn among the run's d_t, with the run's own
+  /// N_K(fd*)); batch_size conditions every transition on its own d_t (BatchTarget).
+  std::size_t target_groups = 1;
   rl::TwinCriticParams critic{};      ///< twin conditioned critic Q(s, u, fd) (256-256, lr 3e-4, gamma 0.99, tau 0.005)
   rl::TargetSmoothingParams smoothing{};  ///< MATD3 target policy smoothing on neighbours' actions (0.2 / 0.5)
   intrinsic::MineParams mine{};       ///< statistics network T(s, u, fd) when the intrinsic reward is intrinsic::Mine (256-256, lr 1e-4, alpha 0.01)
@@ -107,7 +111,7 @@ class MiqdEmitter : public GradientEmitter<BatchTarget<Descriptor>, Intrinsic, A
    */
   explicit MiqdEmitter(MiqdEmitterParams params = {}, Descriptor descriptor = Descriptor(),
                        Candidates candidates = Candidates())
-      : base_type(common(params), BatchTarget<Descriptor>(std::move(descriptor), params.target),
+      : base_type(common(params), BatchTarget<Descriptor>(std::move(descriptor), params.target, params.target_groups),
                   ArchiveTargets<Candidates>(std::move(candidates), params.smoothing),
                   intrinsic_params(params)),
         p_(std::move(params)) {}

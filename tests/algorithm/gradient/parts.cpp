@@ -27,6 +27,7 @@
 #include <miqd/rl/replay_buffer.hpp>
 #include <miqd/rl/twin_critic.hpp>
 
+#include "algorithm/toy_algorithms.hpp"
 #include "algorithm/toy_setup.hpp"
 #include "env/test_policies.hpp"
 
@@ -144,6 +145,115 @@ TEST_CASE("Conditioning conformance: BatchTarget (fragments, episode), Transitio
                          miqd::descriptor::FragmentDescriptor(), alg::TargetDescriptor::uniform_box),
                      {kF, 0, kF, true});
   check_conditioning(alg::TransitionTarget(), {kF, kF, kF, false});
+  check_conditioning(alg::BatchTarget<miqd::descriptor::FragmentDescriptor>(
+                         miqd::descriptor::FragmentDescriptor({.half_window = 3}), alg::TargetDescriptor::archive_elite, 4),
+                     {kF, 0, kF, true});
+}
+
+namespace {
+// Sets `c` up on CoopPoint and records `n` episodes of `seed` into a new buffer.
+template <class C>
+miqd::rl::ReplayBuffer<float> recorded(C& c, std::size_t n, std::uint64_t seed) {
+  miqd::env::CoopPoint env;
+  auto layout = alg::detail::buffer_layout(env, 0);
+  c.setup(kF, layout);
+  miqd::rl::ReplayBuffer<float> buffer(layout, 10000);
+  const auto eps = episodes(n, seed);
+  for (std::size_t j = 0; j < eps.size(); ++j) c.record(j, eps[j], buffer);
+  return buffer;
+}
+}  // namespace
+
+TEST_CASE("BatchTarget with G groups: each run of the batch has one fd*, one of its own d_t") {
+  const miqd::descriptor::FragmentDescriptor fragments({.half_window = 3});
+  alg::BatchTarget<miqd::descriptor::FragmentDescriptor> four(fragments, alg::TargetDescriptor::archive_elite, 4);
+  const auto buffer = recorded(four, 6, 12);
+  miqd::rl::Batch<float> batch;
+  miqd::Rng rng(8);
+  buffer.sample(batch, 32, rng);
+  MatrixX<float> d, t;
+  four.condition(batch, rng, d, t);
+  REQUIRE(d.cols() == 32);
+  CHECK(t == d);
+  for (Eigen::Index run = 0; run < 4; ++run) {
+    const auto fd = d.col(8 * run);
+    CHECK(d.middleCols(8 * run, 8) == fd.replicate(1, 8));
+    bool own = false;
+    for (Eigen::Index i = 8 * run; i < 8 * run + 8; ++i) own |= batch.fragment_descriptors.col(i) == fd;
+    CHECK(own);
+  }
+  // G = batch size: every transition is conditioned on its own d_t.
+  alg::BatchTarget<miqd::descriptor::FragmentDescriptor> each(fragments, alg::TargetDescriptor::archive_elite, 32);
+  each.condition(batch, rng, d, t);
+  CHECK(d == batch.fragment_descriptors);
+  CHECK_THROWS_AS(alg::BatchTarget<miqd::descriptor::FragmentDescriptor>(fragments, alg::TargetDescriptor::archive_elite, 0),
+                  miqd::ConfigError);
+}
+
+TEST_CASE("ArchiveTargets over runs: each run's V(s') is that of its own fd* on its own transitions") {
+  miqd::env::CoopPoint env;
+  auto layout = alg::detail::buffer_layout(env, 0);
+  const auto team_layout = miqd::nn::TeamLayout::actors({3, 3}, {1, 1}, {8});
+  alg::BatchTarget<miqd::descriptor::FragmentDescriptor> c(miqd::descriptor::FragmentDescriptor({.half_window = 3}),
+                                                           alg::TargetDescriptor::archive_elite, 3);
+  c.setup(kF, layout);
+  miqd::Rng init(30);
+  miqd::rl::TwinCritic<float> critic(layout.state_size, layout.action_size, {.hidden_sizes = {16}, .conditioning_size = kF},
+                                     init);
+  miqd::rl::ReplayBuffer<float> buffer(layout, 10000);
+  const auto eps = episodes(6, 13);
+  for (std::size_t j = 0; j < eps.size(); ++j) c.record(j, eps[j], buffer);
+  miqd::archive::Grid archive({.cells_per_dim = {10, 10}}, team_layout.num_parameters());
+  for (const auto& r : eps) {
+    std::vector<float> team(team_layout.num_parameters());
+    for (auto& x : team) x = static_cast<float>(init.uniform(-0.5, 0.5));
+    const double f = r.fitness;
+    archive.add(team, std::span<const double>(&f, 1), r.descriptor);
+  }
+  REQUIRE(archive.size() >= 3);
+  miqd::rl::Batch<float> batch;
+  miqd::Rng rng(2);
+  buffer.sample(batch, 30, rng);
+  MatrixX<float> d, t;
+  c.condition(batch, rng, d, t);
+
+  alg::ArchiveTargets<alg::NearestArchiveTeams> grouped(alg::NearestArchiveTeams(2));
+  grouped.setup(team_layout, kF, init);
+  MatrixX<float> v(1, 30);
+  miqd::Rng r1(4);
+  grouped.choose(archive, t, r1);
+  grouped.next_values(critic, batch, d, r1, v);
+
+  // The same by hand: each run of 10 transitions on its own, with its own fd*.
+  alg::ArchiveTargets<alg::NearestArchiveTeams> single(alg::NearestArchiveTeams(2));
+  single.setup(team_layout, kF, init);
+  miqd::Rng r2(4);
+  for (Eigen::Index run = 0; run < 3; ++run) {
+    miqd::rl::Batch<float> part;
+    part.next_states = batch.next_states.middleCols(10 * run, 10);
+    part.next_observations = batch.next_observations.middleCols(10 * run, 10);
+    const MatrixX<float> fd = d.col(10 * run);
+    MatrixX<float> expected(1, 10);
+    single.choose(archive, fd, r2);
+    single.next_values(critic, part, d.middleCols(10 * run, 10), r2, expected);
+    CHECK(v.middleCols(10 * run, 10) == expected);
+  }
+  CHECK(r1() == r2());
+}
+
+TEST_CASE("MIQD with fd* per run of transitions (target_groups = 8) trains, and resumes exactly on any thread count") {
+  auto mi = miqd::test::toy_miqd();
+  mi.target_groups = 8;
+  miqd::test::check_threads_and_resume(
+      [&](std::size_t threads) { return miqd::test::toy_miqd_loop(97, threads, {}, mi); });
+  auto algo = miqd::test::toy_miqd_loop(97, 1, {}, mi);
+  algo.initialise();
+  for (int i = 0; i < 2; ++i) algo.step();
+  const auto& e = std::get<1>(algo.emitters());
+  CHECK(e.last_stats().critic_steps == mi.critic_steps);
+  CHECK(std::isfinite(e.last_stats().critic_loss));
+  CHECK(std::isfinite(e.last_stats().intrinsic));
+  CHECK(e.conditioning().groups() == 8);
 }
 
 TEST_CASE("BatchTarget: one fd* per batch, one of the batch's d_t; offspring aim at elites or the box") {

@@ -7,6 +7,7 @@
  */
 #pragma once
 
+#include <algorithm>
 #include <concepts>
 #include <cstddef>
 #include <span>
@@ -151,26 +152,53 @@ enum class TargetDescriptor {
  * fd*, the d_t of a uniformly chosen transition of the batch (so that targets follow the
  * behaviours that occur); each PG offspring climbs towards its own fd* (`TargetDescriptor`).
  *
+ * The paper does not say whether fd* is drawn per critic batch or per transition. With
+ * `groups` G > 1 the batch is split into G runs of consecutive transitions (sizes
+ * differing by at most one), each conditioned on its own fd*, the d_t of a transition drawn
+ * uniformly among the run's own; `targets` is then the per-transition F x n matrix (equal
+ * columns within a run), and ArchiveTargets takes each run's N_K(fd*) for that run. G = 1
+ * (the default) is one fd* per batch; G = batch size conditions every transition on its
+ * own d_t.
+ *
  * @tparam StepDescriptor a descriptor::StepDescriptor: descriptor::FragmentDescriptor (the
  *         paper, eqs. 6-7) or descriptor::EpisodeDescriptor (the full-episode ablation).
  */
 template <descriptor::StepDescriptor StepDescriptor>
 class BatchTarget {
  public:
-  /// @param descriptor the per-step descriptor. @param target how an offspring's fd* is drawn.
+  /**
+   * @param descriptor the per-step descriptor. @param target how an offspring's fd* is drawn.
+   * @param groups G, the number of fd* per critic batch (1: one per batch).
+   * @throws ConfigError when groups is 0.
+   */
   explicit BatchTarget(StepDescriptor descriptor = StepDescriptor(),
-                       TargetDescriptor target = TargetDescriptor::archive_elite)
-      : descriptor_(std::move(descriptor)), target_(target) {}
+                       TargetDescriptor target = TargetDescriptor::archive_elite, std::size_t groups = 1)
+      : descriptor_(std::move(descriptor)), target_(target), groups_(groups) {
+    if (groups_ == 0) throw ConfigError("BatchTarget: groups (MiqdEmitterParams::target_groups, fd* per critic batch) must be at least 1");
+  }
 
   /// Stores d_t (F per step).
   void setup(std::size_t f, rl::ReplayBufferLayout& layout) { layout.fragment_descriptor_size = f; }
   /// F: Q(s, u, fd*).
   [[nodiscard]] std::size_t conditioning_size(std::size_t f) const noexcept { return f; }
-  /// Draws fd* from the batch's d_t: `targets` = fd* (F x 1), `d` = fd* on every column.
+  /// Draws fd* from the batch's d_t: `targets` = fd* (F x 1) and `d` = fd* on every
+  /// column; with G > 1 groups, one fd* per run and `targets` = `d` (F x n).
   void condition(const rl::Batch<float>& batch, Rng& rng, MatrixX<float>& d, MatrixX<float>& targets) const {
-    const auto pick = static_cast<Eigen::Index>(rng.uniform_int(static_cast<std::uint64_t>(batch.size())));
-    targets = batch.fragment_descriptors.col(pick);
-    d = targets.col(0).replicate(1, static_cast<Eigen::Index>(batch.size()));
+    const auto n = static_cast<Eigen::Index>(batch.size());
+    if (groups_ == 1) {
+      const auto pick = static_cast<Eigen::Index>(rng.uniform_int(static_cast<std::uint64_t>(batch.size())));
+      targets = batch.fragment_descriptors.col(pick);
+      d = targets.col(0).replicate(1, n);
+      return;
+    }
+    const auto g = static_cast<Eigen::Index>(std::min<std::size_t>(groups_, batch.size()));
+    d.resize(batch.fragment_descriptors.rows(), n);
+    for (Eigen::Index k = 0; k < g; ++k) {
+      const Eigen::Index lo = n * k / g, hi = n * (k + 1) / g;
+      const auto pick = lo + static_cast<Eigen::Index>(rng.uniform_int(static_cast<std::uint64_t>(hi - lo)));
+      d.middleCols(lo, hi - lo) = batch.fragment_descriptors.col(pick).replicate(1, hi - lo);
+    }
+    targets = d;
   }
   /// One fd* per child: an archive elite's descriptor, or uniform in [0, 1]^F.
   template <class Archive>
@@ -201,10 +229,13 @@ class BatchTarget {
   [[nodiscard]] const StepDescriptor& descriptor() const noexcept { return descriptor_; }
   /// How an offspring's fd* is drawn.
   [[nodiscard]] TargetDescriptor target() const noexcept { return target_; }
+  /// G, the number of fd* per critic batch.
+  [[nodiscard]] std::size_t groups() const noexcept { return groups_; }
 
  private:
   StepDescriptor descriptor_;
   TargetDescriptor target_;
+  std::size_t groups_ = 1;
   MatrixX<float> step_;
   VectorX<float> no_episode_;
 };

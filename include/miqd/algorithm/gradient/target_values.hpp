@@ -263,14 +263,24 @@ class ArchiveTargets {
   template <class Archive>
   [[nodiscard]] bool ready(const Archive& archive) const { return !archive.empty(); }
   /**
-   * @brief The step's candidate teams for the target descriptor `targets` (F x 1, fd*).
+   * @brief The step's candidate teams for the target descriptor: `targets` F x 1 (one fd*
+   * for the batch), or F x n (one per transition), whose runs of equal consecutive columns
+   * each get the candidates of their fd* (BatchTarget with groups).
    * @param archive the elites. @param targets fd*. @param rng a random choice's stream.
    */
   template <class Archive>
   void choose(const Archive& archive, const MatrixX<float>& targets, Rng& rng) {
-    std::vector<std::span<const float>> teams;
-    for (auto c : cells(archive, targets.col(0), rng)) teams.push_back(archive.solution(c));
-    values_->set_teams(std::move(teams));
+    runs_.clear();
+    if (targets.cols() == 1) {
+      values_->set_teams(teams_of(archive, targets.col(0), rng));
+      return;
+    }
+    for (Eigen::Index lo = 0; lo < targets.cols();) {
+      Eigen::Index hi = lo + 1;
+      while (hi < targets.cols() && targets.col(hi) == targets.col(lo)) ++hi;
+      runs_.push_back({lo, hi, teams_of(archive, targets.col(lo), rng)});
+      lo = hi;
+    }
   }
   /// The cells whose teams bootstrap the target for `fd` (by default N_K(fd)).
   template <class Archive>
@@ -281,16 +291,16 @@ class ArchiveTargets {
                   "(include/miqd/algorithm/candidate_teams.hpp)");
     return candidates_.cells(archive, std::span<const float>(fd.data(), static_cast<std::size_t>(fd.size())), rng);
   }
-  /// V(s'): the max over the chosen teams.
+  /// V(s'): the max over the chosen teams (each run's own, run after run, with per-run targets).
   void next_values(rl::TwinCritic<float>& critic, const rl::Batch<float>& batch,
                    const Eigen::Ref<const MatrixX<float>>& d, Rng& rng, Eigen::Ref<MatrixX<float>> v) {
-    values_->next_values(critic, batch, d, rng, v);
+    next_values_impl(critic, batch, d, rng, v, nullptr);
   }
   /// As next_values(critic, batch, d, rng, v), the target heads as two tasks on `pool`.
   void next_values(rl::TwinCritic<float>& critic, const rl::Batch<float>& batch,
                    const Eigen::Ref<const MatrixX<float>>& d, Rng& rng, Eigen::Ref<MatrixX<float>> v,
                    parallel::ThreadPool& pool) {
-    values_->next_values(critic, batch, d, rng, v, pool);
+    next_values_impl(critic, batch, d, rng, v, &pool);
   }
   /// The target critic follows every step.
   [[nodiscard]] rl::AfterUpdate critic_update() const noexcept {
@@ -309,13 +319,58 @@ class ArchiveTargets {
 
   /// The candidate-teams part.
   [[nodiscard]] const Candidates& candidates() const noexcept { return candidates_; }
-  /// The candidate teams of the last choose() (views into the archive).
+  /// The candidate teams of the last choose() (views into the archive; with runs, those
+  /// of the last run once next_values() has run).
   [[nodiscard]] std::span<const std::span<const float>> candidate_teams() const { return values_->teams(); }
 
  private:
+  // A run of consecutive transitions [lo, hi) sharing one fd*, and its candidate teams.
+  struct Run {
+    Eigen::Index lo = 0, hi = 0;
+    std::vector<std::span<const float>> teams;
+  };
+
+  template <class Archive>
+  std::vector<std::span<const float>> teams_of(const Archive& archive, const Eigen::Ref<const VectorX<float>>& fd,
+                                               Rng& rng) {
+    std::vector<std::span<const float>> teams;
+    for (auto c : cells(archive, fd, rng)) teams.push_back(archive.solution(c));
+    return teams;
+  }
+
+  void next_values_impl(rl::TwinCritic<float>& critic, const rl::Batch<float>& batch,
+                        const Eigen::Ref<const MatrixX<float>>& d, Rng& rng, Eigen::Ref<MatrixX<float>> v,
+                        parallel::ThreadPool* pool) {
+    auto values = [&](const rl::Batch<float>& b, const Eigen::Ref<const MatrixX<float>>& c, Eigen::Ref<MatrixX<float>> out) {
+      if (pool != nullptr) {
+        values_->next_values(critic, b, c, rng, out, *pool);
+      } else {
+        values_->next_values(critic, b, c, rng, out);
+      }
+    };
+    if (runs_.empty()) {
+      values(batch, d, v);
+      return;
+    }
+    // Run after run, on the run's transitions only (their next states and observations).
+    for (auto& run : runs_) {
+      const Eigen::Index len = run.hi - run.lo;
+      run_batch_.next_states = batch.next_states.middleCols(run.lo, len);
+      run_batch_.next_observations = batch.next_observations.middleCols(run.lo, len);
+      run_d_ = d.middleCols(run.lo, len);
+      run_v_.resize(1, len);
+      values_->set_teams(run.teams);
+      values(run_batch_, run_d_, run_v_);
+      v.middleCols(run.lo, len) = run_v_;
+    }
+  }
+
   Candidates candidates_;
   rl::TargetSmoothingParams smoothing_;
   std::unique_ptr<rl::TeamSetMaxValues<float>> values_;
+  std::vector<Run> runs_;  // empty: one fd* for the whole batch
+  rl::Batch<float> run_batch_;
+  MatrixX<float> run_d_, run_v_;
 };
 
 }  // namespace miqd::algorithm
