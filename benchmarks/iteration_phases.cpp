@@ -9,12 +9,24 @@
 // its thread count, the 1- and 2-thread runs do exactly the same work, iteration by
 // iteration. The 2-thread row reports `speedup` = (1-thread time) / (2-thread time).
 //
-// Counters, seconds per iteration, measured after the timed steps on the same run (so on
-// a later iteration's state, with the emitters' own code on a pool of the same size):
-//   train_s  every emitter's prepare() (critic / MATD3 / MINE training),
-//   emit_s   every emitter's emit() (PG offspring, GA, CEM, injected actors),
-//   eval_s   evaluating the batch (episodes with transitions recorded);
-// and train_x, emit_x, eval_x their 1-thread / 2-thread ratios on the 2-thread rows.
+// Counters, seconds per iteration, the means over the timed steps of the loop's own phase
+// times (IterationStats::phases, the time_* columns of miqd-run's metrics.csv):
+//   eval     the batch's episodes,
+//   sample   drawing training batches,
+//   targets  conditioning, candidates and TD targets (MIQD: the neighbours' forwards),
+//   critic   the twin critic's Adam steps (MINE's step runs beside them),
+//   mine     the intrinsic reward's steps and forwards (overlaps `critic` on 2 threads),
+//   actor    greedy actors' steps,  pg  policy-gradient offspring,
+//   cem      the team CEM,  other  genetic offspring, replay storage and the archive;
+// and the training floor:
+//   train    the step's wall time less eval, cem and other (what the networks cost),
+//   floor    the iteration's training FLOPs (counted from the emitters' networks and
+//            budgets: forward 2 FLOPs per weight and column, forward + backward 3x that)
+//            at the rate of one twin-critic step measured in the same run on the same
+//            pool (both heads, batch 256: the rate the 2 cores reach on this work),
+//   train_x_floor  train / floor, and gflop, the training GFLOP per iteration.
+// The floor leaves out what is not dense layers (Adam, the replay gathers, the novelty
+// and BD-distance rewards); a conditioned actor is counted at the team's size.
 //
 // Flags (before Google Benchmark's own): --episode_length=N (default 1000, the published
 // setting; a smaller N shortens evaluation and buffer filling, not training), --init_teams=N
@@ -25,15 +37,15 @@
 // On 2 cores with the defaults the whole program takes a few minutes.
 #include <benchmark/benchmark.h>
 
-#include <miqd/algorithm/context.hpp>
 #include <miqd/algorithm/dcg_map_elites.hpp>
 #include <miqd/algorithm/miqd.hpp>
 #include <miqd/algorithm/pga_map_elites.hpp>
+#include <miqd/algorithm/phase_times.hpp>
 #include <miqd/algorithm/qd_pg.hpp>
 #include <miqd/archive/grid.hpp>
 #include <miqd/env/mujoco/mamujoco.hpp>
-#include <miqd/parallel/evaluator.hpp>
 #include <miqd/parallel/thread_pool.hpp>
+#include <miqd/rl/twin_critic.hpp>
 
 #include <chrono>
 #include <cmath>
@@ -131,64 +143,122 @@ double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
+// FLOPs of one forward pass of an MLP on n columns: a multiply and an add per weight and
+// column (biases and activations left out).
+double forward_flops(const miqd::nn::MlpLayout& l, double n) {
+  double f = 0;
+  const auto& s = l.sizes();
+  for (std::size_t i = 0; i + 1 < s.size(); ++i) f += 2.0 * static_cast<double>(s[i] * s[i + 1]) * n;
+  return f;
+}
+double team_forward_flops(const miqd::nn::TeamLayout& team, double n) {
+  double f = 0;
+  for (std::size_t a = 0; a < team.num_agents(); ++a) f += forward_flops(team.agent(a), n);
+  return f;
+}
+
+// The training FLOPs of one iteration of `algo`'s gradient emitters, from their networks,
+// budgets and what their last prepare() did.
+template <class Algo>
+double training_flops(Algo& algo) {
+  double total = 0;
+  std::size_t k = 0;
+  std::apply(
+      [&](auto&... e) {
+        (
+            [&] {
+              const std::size_t offspring = algo.emitter_counts()[k++];
+              if constexpr (requires { e.last_stats().critic_steps; e.critic(); }) {
+                const auto& gp = e.gradient_params();
+                const auto& st = e.last_stats();
+                const auto& head = e.critic().head(0).layout();
+                const auto& team = algo.layout();
+                const double n = static_cast<double>(gp.batch_size);
+                const double steps = static_cast<double>(st.critic_steps);
+                // Critic: both heads, forward and backward.
+                total += steps * 2 * 3 * forward_flops(head, n);
+                // Targets: each candidate team's actions and both target heads on them
+                // (the greedy target actor is one candidate).
+                double candidates = 1;
+                if constexpr (requires { e.targets().candidates().count(); }) {
+                  candidates = static_cast<double>(e.targets().candidates().count());
+                }
+                total += steps * candidates * (team_forward_flops(team, n) + 2 * forward_flops(head, n));
+                // MINE: a step on the joint and the marginal batch, and the rewards' forward.
+                if constexpr (requires { e.intrinsic().network().layout(); }) {
+                  const auto& t = e.intrinsic().network().layout();
+                  total += steps * (3 * forward_flops(t, 2 * n) + forward_flops(t, n));
+                }
+                // Actor steps and PG offspring: the team forward and backward, Q_1 forward
+                // and its input gradient.
+                const double actor_step = 3 * team_forward_flops(team, n) + 2 * forward_flops(head, n);
+                total += static_cast<double>(st.actor_steps) * actor_step;
+                const auto& pg = gp.policy_gradient;
+                const double pg_n = static_cast<double>(pg.batch_size);
+                const double pg_step = 3 * team_forward_flops(team, pg_n) + 2 * forward_flops(head, pg_n);
+                const double children = static_cast<double>(offspring - e.targets().injected(offspring));
+                total += children * static_cast<double>(pg.steps) * pg_step;
+              }
+            }(),
+            ...);
+      },
+      algo.emitters());
+  return total;
+}
+
+// FLOP/s of twin-critic steps (both heads, forward, backward and Adam) of the first
+// gradient emitter's critic shape, batch 256, on a pool of `threads`.
+template <class Algo>
+double critic_rate(Algo& algo, std::size_t threads) {
+  const miqd::nn::MlpLayout* head = nullptr;
+  std::size_t state = 0, action = 0, cond = 0;
+  std::apply(
+      [&](auto&... e) {
+        (
+            [&] {
+              if constexpr (requires { e.critic(); }) {
+                if (head == nullptr) {
+                  head = &e.critic().head(0).layout();
+                  state = e.critic().state_size();
+                  action = e.critic().action_size();
+                  cond = e.critic().conditioning_size();
+                }
+              }
+            }(),
+            ...);
+      },
+      algo.emitters());
+  if (head == nullptr) return 0;
+  constexpr Eigen::Index n = 256;
+  miqd::Rng rng(kSeed, 7);
+  miqd::rl::TwinCriticParams p;
+  p.conditioning_size = cond;
+  miqd::rl::TwinCritic<float> critic(state, action, p, rng);
+  miqd::parallel::ThreadPool pool(threads);
+  const miqd::MatrixX<float> s = miqd::MatrixX<float>::Random(static_cast<Eigen::Index>(state), n);
+  const miqd::MatrixX<float> u = miqd::MatrixX<float>::Random(static_cast<Eigen::Index>(action), n);
+  const miqd::MatrixX<float> d = miqd::MatrixX<float>::Random(static_cast<Eigen::Index>(cond), n);
+  const miqd::MatrixX<float> y = miqd::MatrixX<float>::Random(1, n);
+  constexpr int kWarm = 20, kSteps = 200;
+  for (int i = 0; i < kWarm; ++i) critic.update(s, u, d, y, pool);
+  const auto t0 = Clock::now();
+  for (int i = 0; i < kSteps; ++i) critic.update(s, u, d, y, pool);
+  const double per_step = seconds_since(t0) / kSteps;
+  return 2 * 3 * forward_flops(*head, static_cast<double>(n)) / per_step;
+}
+
 struct Times {
-  double step = 0, train = 0, emit = 0, eval = 0;
+  double step = 0, train = 0, floor = 0;
+  miqd::algorithm::PhaseTimes phases;
 };
 std::map<std::string, Times>& one_thread_times() {
   static std::map<std::string, Times> m;
   return m;
 }
 
-// Every emitter's prepare() and emit() once, as step() calls them, then the batch's
-// evaluation, on a pool of `threads`.
-template <class Algo>
-Times phases(Algo& algo, std::size_t threads) {
-  using Context = typename Algo::context_type;
-  miqd::parallel::ThreadPool pool(threads);
-  Context ctx{algo.archive(), algo.layout(), algo.environment(), pool, algo.params().rollout,
-              algo.iteration() + 1};
-  typename Algo::batch_type batch(static_cast<Eigen::Index>(algo.layout().num_parameters()),
-                                  static_cast<Eigen::Index>(kBatch));
-  Times t;
-  miqd::Rng rng(kSeed, 999);
-  std::size_t first = 0, k = 0;
-  std::apply(
-      [&](auto&... e) {
-        (
-            [&] {
-              miqd::Rng r = rng.split(k);
-              auto t0 = Clock::now();
-              e.prepare(ctx, r);
-              t.train += seconds_since(t0);
-              const std::size_t n = algo.emitter_counts()[k++];
-              t0 = Clock::now();
-              e.emit(ctx, r, batch, first, n);
-              t.emit += seconds_since(t0);
-              first += n;
-            }(),
-            ...);
-      },
-      algo.emitters());
-  miqd::parallel::Evaluator<Env> evaluator(algo.environment(), pool);
-  miqd::env::RolloutOptions options = algo.params().rollout;
-  options.record_transitions = true;
-  const auto size = algo.layout().num_parameters();
-  const auto t0 = Clock::now();
-  auto results = evaluator.evaluate(
-      kBatch,
-      [&](std::size_t j) {
-        return miqd::nn::TeamPolicy<float>(
-            algo.layout(),
-            std::span<const float>(batch.col(static_cast<Eigen::Index>(j)).data(), size));
-      },
-      miqd::Rng(kSeed, 1000), options);
-  t.eval = seconds_since(t0);
-  benchmark::DoNotOptimize(results.data());
-  return t;
-}
-
 template <class Case>
 void BM_Iteration(benchmark::State& state) {
+  using miqd::algorithm::Phase;
   const auto threads = static_cast<std::size_t>(state.range(0));
   auto algo = Case::make(threads);
   algo.initialise();
@@ -198,25 +268,38 @@ void BM_Iteration(benchmark::State& state) {
     const auto t0 = Clock::now();
     auto stats = algo.step();
     t.step += seconds_since(t0);
+    t.phases += stats.phases;
     ++steps;
     benchmark::DoNotOptimize(stats.metrics.qd_score);
   }
-  t.step /= static_cast<double>(steps);
-  const Times p = phases(algo, threads);
-  t.train = p.train;
-  t.emit = p.emit;
-  t.eval = p.eval;
-  state.counters["train_s"] = t.train;
-  state.counters["emit_s"] = t.emit;
-  state.counters["eval_s"] = t.eval;
+  const double per = 1.0 / static_cast<double>(steps);
+  t.step *= per;
+  for (auto& x : t.phases.seconds) x *= per;
+  const auto& ph = t.phases;
+  const double other = ph[Phase::genetic] + ph[Phase::replay] + ph[Phase::archive];
+  t.train = t.step - ph[Phase::evaluation] - ph[Phase::cem] - other;
+  // After the timed loop (not counted in the row's time).
+  const double flops = training_flops(algo);
+  t.floor = flops / critic_rate(algo, threads);
+  state.counters["eval"] = ph[Phase::evaluation];
+  state.counters["sample"] = ph[Phase::sampling];
+  state.counters["targets"] = ph[Phase::targets];
+  state.counters["critic"] = ph[Phase::critic];
+  state.counters["mine"] = ph[Phase::intrinsic];
+  state.counters["actor"] = ph[Phase::actor];
+  state.counters["pg"] = ph[Phase::policy_gradient];
+  state.counters["cem"] = ph[Phase::cem];
+  state.counters["other"] = other;
+  state.counters["train"] = t.train;
+  state.counters["floor"] = t.floor;
+  state.counters["train_x_floor"] = t.train / t.floor;
+  state.counters["gflop"] = flops * 1e-9;
   if (threads == 1) {
     one_thread_times()[Case::name] = t;
   } else if (const auto it = one_thread_times().find(Case::name); it != one_thread_times().end()) {
     const Times& one = it->second;
     state.counters["speedup"] = one.step / t.step;
-    state.counters["train_x"] = one.train / t.train;
-    state.counters["emit_x"] = one.emit / t.emit;
-    state.counters["eval_x"] = one.eval / t.eval;
+    state.counters["train_speedup"] = one.train / t.train;
   }
 }
 

@@ -218,7 +218,10 @@ int drive(Algo& algo, const Config& cfg, const std::vector<int>& /*picture_bins*
     std::fprintf(stderr, "miqd-run: %s on %s, %zu random teams, then %zu iterations of %zu\n",
                  cfg.algo.c_str(), cfg.task.c_str(), cfg.init_teams, cfg.iterations, cfg.batch);
     g_doing = "initialising the archive with --init-teams random teams";
-    rows.push_back(run::to_row(algo.initialise(), elapsed()));
+    // The step first, then the clock: as two arguments of one call their order would be
+    // unspecified, and the row could carry the time before its step.
+    const auto stats = algo.initialise();
+    rows.push_back(run::to_row(stats, elapsed()));
     origins.observe(algo.archive(), 0);
     // From here on a kill at any moment leaves a checkpoint to resume from.
     save_checkpoint();
@@ -238,7 +241,8 @@ int drive(Algo& algo, const Config& cfg, const std::vector<int>& /*picture_bins*
   progress.update(0, fields());
   g_doing = "running iterations (--batch teams each, on --threads workers)";
   while (algo.iteration() < cfg.iterations && g_stop_signal == 0) {
-    rows.push_back(run::to_row(algo.step(), elapsed()));
+    const auto stats = algo.step();
+    rows.push_back(run::to_row(stats, elapsed()));
     run::add_learning(rows.back(), algo);
     origins.observe(algo.archive(), algo.iteration());
     metrics.append(rows.back());

@@ -532,6 +532,7 @@ def write_summary(study, plan, results):
                 lines.append(f"| {a} | " + " | ".join(cells) + " |")
             lines.append("")
         lines += emitter_table(task, algos)
+        lines += phase_table(task, algos)
     pending = [r for r in plan["runs"] if not any(x["run"]["folder"] == r["folder"] and x["complete"] for x in results)]
     if pending:
         lines += ["## Not complete", "", "Left out above (missing, failed or still running): "
@@ -559,6 +560,33 @@ def emitter_table(task, algos):
             lines.append(f"| {a} | {k} | {int(statistics.fmean(offspring))} | {fmt_ms(*mean_sd(added))} | "
                          f"{fmt_ms(*mean_sd(improved))} |")
             k += 1
+    return lines + [""]
+
+
+def phase_table(task, algos):
+    """Where the runs' time went: per algorithm, the mean seconds per iteration of each
+    phase (metrics.csv's time_* columns, iterations 1 on), over seeds; phases no algorithm
+    spends time in are left out. Runs written before these columns existed have none."""
+    names = []
+    for a in ordered_algos(algos):
+        for key in algos[a][0]["rows"][-1]:
+            if key.startswith("time_") and key not in names:
+                names.append(key)
+    per_iteration = {}
+    for a in ordered_algos(algos):
+        rows = [row for r in algos[a] for row in r["rows"][1:]]
+        if rows and all(n in rows[0] for n in names):
+            per_iteration[a] = {n: statistics.fmean(row[n] for row in rows) for n in names}
+    if not per_iteration:
+        return []
+    used = [n for n in names if any(v[n] > 0 for v in per_iteration.values())]
+    lines = [f"Seconds per iteration in each phase ({task}; metrics.csv's time_* columns, the mean "
+             "over iterations and seeds; MINE's step runs beside the critic's heads, so `intrinsic` "
+             "may overlap `critic`):", "",
+             "| algorithm | " + " | ".join(n[len("time_"):] for n in used) + " |",
+             "|---|" + "---|" * len(used)]
+    for a, v in per_iteration.items():
+        lines.append(f"| {a} | " + " | ".join(fmt(v[n], 3) for n in used) + " |")
     return lines + [""]
 
 

@@ -13,6 +13,7 @@
 #include <utility>
 #include <vector>
 
+#include <miqd/algorithm/phase_times.hpp>
 #include <miqd/algorithm/qd_loop.hpp>
 #include <miqd/io/binary.hpp>
 #include <miqd/io/csv.hpp>
@@ -42,12 +43,14 @@ struct Row {
   std::uint64_t iteration = 0, evaluations = 0, added = 0, improved = 0, invalid = 0;
   double qd_score = 0, coverage = 0, max_fitness = 0, seconds = 0;
   std::vector<EmitterRow> emitters{};  ///< empty for the initialisation (no emitter's teams)
+  miqd::algorithm::PhaseTimes phases{};  ///< where the iteration's time went
 };
 
 template <class Stats = miqd::algorithm::IterationStats>
 Row to_row(const Stats& s, double seconds) {
   Row r{s.iteration, s.evaluations, s.added, s.improved, s.invalid,
-        s.metrics.qd_score, s.metrics.coverage, s.metrics.max_fitness, seconds, {}};
+        s.metrics.qd_score, s.metrics.coverage, s.metrics.max_fitness, seconds, {}, {}};
+  if constexpr (requires { s.phases; }) r.phases = s.phases;
   // Per-emitter counts where the loop reports them (IterationStats::per_emitter); a loop
   // without them leaves the emitter columns at 0.
   if constexpr (requires { s.per_emitter; })
@@ -80,9 +83,10 @@ void add_learning(Row& row, Algo& algo) {
 }
 
 /// The rows as the checkpoint's "metrics" section: the nine scalars of every row, then the
-/// per-emitter counts of every row, then the per-emitter learning diagnostics of every row.
-/// Checkpoints written before the per-emitter counts or diagnostics existed end earlier,
-/// and still load (with none).
+/// per-emitter counts of every row, then the per-emitter learning diagnostics of every row,
+/// then the number of phases and every row's phase times. Checkpoints written before the
+/// per-emitter counts, diagnostics or phase times existed end earlier, and still load
+/// (with none: phase times of 0).
 inline void put_rows(miqd::io::BinaryWriter& w, const std::vector<Row>& rows) {
   w.put<std::uint64_t>(rows.size());
   for (const auto& r : rows) {
@@ -95,6 +99,9 @@ inline void put_rows(miqd::io::BinaryWriter& w, const std::vector<Row>& rows) {
   }
   for (const auto& r : rows)
     for (const auto& e : r.emitters) { w.put(e.critic_loss); w.put(e.intrinsic); }
+  w.put<std::uint64_t>(miqd::algorithm::num_phases);
+  for (const auto& r : rows)
+    for (const double t : r.phases.seconds) w.put(t);
 }
 
 inline std::vector<Row> get_rows(miqd::io::BinaryReader& r) {
@@ -119,6 +126,15 @@ inline std::vector<Row> get_rows(miqd::io::BinaryReader& r) {
   if (r.at_end()) return rows;
   for (auto& x : rows)
     for (auto& e : x.emitters) { e.critic_loss = r.get<double>(); e.intrinsic = r.get<double>(); }
+  if (r.at_end()) return rows;
+  // Phases this program does not know (a later version's) are skipped; missing ones stay 0.
+  const auto phases = r.get<std::uint64_t>();
+  if (phases > r.remaining() / 8) throw miqd::FormatError("checkpoint metrics: bad phase count " + std::to_string(phases));
+  for (auto& x : rows)
+    for (std::uint64_t i = 0; i < phases; ++i) {
+      const double t = r.get<double>();
+      if (i < miqd::algorithm::num_phases) x.phases.seconds[static_cast<std::size_t>(i)] = t;
+    }
   return rows;
 }
 
@@ -128,8 +144,10 @@ inline std::vector<Row> get_rows(miqd::io::BinaryReader& r) {
  * added, improved, invalid, then per emitter k (in the algorithm's bundle order)
  * emitterK_offspring, emitterK_added, emitterK_improved, emitterK_critic_loss,
  * emitterK_intrinsic (EmitterRow; empty-as-NaN fields where the emitter has no critic or
- * intrinsic estimate), and last the wall-clock seconds
- * (last so that tools comparing runs can drop it). rewrite() replaces the file atomically
+ * intrinsic estimate), then the timings: time_<phase> for every algorithm::Phase (seconds
+ * of the iteration in that phase, algorithm::phase_names) and the wall-clock seconds since
+ * the run started. The timings come last, from the first time_ column on, so that tools
+ * comparing runs can drop them. rewrite() replaces the file atomically
  * with the given history (a fresh start, or a resume from the checkpoint's history, which
  * drops rows logged after that checkpoint); append() adds one row.
  */
@@ -140,6 +158,7 @@ class MetricsCsv {
     for (std::size_t k = 0; k < emitters; ++k)
       for (const char* what : {"offspring", "added", "improved", "critic_loss", "intrinsic"})
         columns_.push_back("emitter" + std::to_string(k) + "_" + what);
+    for (const auto name : miqd::algorithm::phase_names) columns_.push_back("time_" + std::string(name));
     columns_.push_back("seconds");
   }
 
@@ -162,12 +181,15 @@ class MetricsCsv {
     std::vector<double> v = {d(r.iteration), d(r.evaluations), r.qd_score, r.coverage, r.max_fitness,
                              d(r.added), d(r.improved), d(r.invalid)};
     // The initialisation's random teams belong to no emitter: its per-emitter fields are 0.
-    const std::size_t emitters = (columns_.size() - 9) / 5;
+    const std::size_t emitters = (columns_.size() - 9 - miqd::algorithm::num_phases) / 5;
     for (std::size_t k = 0; k < emitters; ++k) {
       const EmitterRow e = k < r.emitters.size() ? r.emitters[k] : EmitterRow{};
       v.insert(v.end(), {d(e.offspring), d(e.added), d(e.improved), e.critic_loss, e.intrinsic});
     }
-    v.push_back(std::round(r.seconds * 1000.0) / 1000.0);  // milliseconds are plenty
+    // Microseconds for the phases (some take less than a millisecond), milliseconds for
+    // the run's clock.
+    for (const double t : r.phases.seconds) v.push_back(std::round(t * 1e6) / 1e6);
+    v.push_back(std::round(r.seconds * 1000.0) / 1000.0);
     return v;
   }
 

@@ -14,25 +14,14 @@
 #include <miqd/env/rollout.hpp>
 #include <miqd/nn/team.hpp>
 
+#include "algorithm/evaluate_by_hand.hpp"
 #include "algorithm/toy_algorithms.hpp"
 
 namespace {
 
 using namespace miqd;
 
-// Evaluates a request serially with env::evaluate, as a user with their own machinery would.
-template <class Algo>
-std::vector<env::EpisodeResult> evaluate_by_hand(const Algo& algo, const algorithm::EvaluationRequest& request) {
-  std::vector<env::EpisodeResult> results;
-  env::CoopPoint env = algo.environment();
-  for (Eigen::Index j = 0; j < request.teams.cols(); ++j) {
-    nn::TeamPolicy<float> policy(algo.layout(), std::span<const float>(request.teams.col(j).data(),
-                                                                      static_cast<std::size_t>(request.teams.rows())));
-    Rng rng = request.streams.split(static_cast<std::size_t>(j));
-    results.push_back(env::evaluate(policy, env, rng, request.options));
-  }
-  return results;
-}
+using test::evaluate_by_hand;
 
 template <class Make>
 void check_ask_tell_equals_step(Make make) {

@@ -16,6 +16,12 @@ common=(--task coop-point --algo map-elites --seed 1 --batch 8 --init-teams 16 -
         --archive grid:8x8 --threads 1)
 failures=0
 
+# metrics.csv (file $1, or stdin) without its timing columns, from the first time_ column on:
+# they vary from run to run.
+rows() {
+  awk -F, 'NR == 1 { n = NF; for (i = 1; i <= NF; i++) if ($i ~ /^time_/) { n = i - 1; break } }
+           { line = $1; for (i = 2; i <= n; i++) line = line "," $i; print line }' "${1:--}"
+}
 fail() { echo "FAIL: $*" >&2; failures=$((failures + 1)); }
 # expect NAME RC PATTERN -- ARGS...: miqd-run must exit with RC and print PATTERN (stdout
 # and stderr together).
@@ -80,7 +86,7 @@ resume)
   grep -q '"iterations": 5' "$work/r/config.json" || fail "config.json does not say the run's new length"
   # The same as a run of 5 iterations at once (all columns but the seconds).
   "$run" "${common[@]}" --iterations 5 --out "$work/whole" >/dev/null 2>&1 || fail "reference run failed"
-  [[ $(sed 's/,[^,]*$//' "$work/r/metrics.csv") == "$(sed 's/,[^,]*$//' "$work/whole/metrics.csv")" ]] ||
+  [[ $(rows "$work/r/metrics.csv") == "$(rows "$work/whole/metrics.csv")" ]] ||
     fail "the resumed run differs from the uninterrupted one"
   # Flags that agree, and those that may differ, are accepted; one that contradicts is named.
   "$run" "${common[@]}" --threads 2 --checkpoint-every 2 --iterations 6 --out "$work/r" --resume >/dev/null 2>&1 ||

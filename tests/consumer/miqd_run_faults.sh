@@ -19,8 +19,12 @@ common=(--task coop-point --algo map-elites --seed 3 --batch 8 --init-teams 16 -
 failures=0
 
 fail() { echo "FAIL: $*" >&2; failures=$((failures + 1)); }
-# The metric rows without the wall-clock column, which differs between runs.
-rows() { sed 's/,[^,]*$//' "$1"; }
+# metrics.csv (file $1, or stdin) without its timing columns, from the first time_ column on:
+# they vary from run to run.
+rows() {
+  awk -F, 'NR == 1 { n = NF; for (i = 1; i <= NF; i++) if ($i ~ /^time_/) { n = i - 1; break } }
+           { line = $1; for (i = 2; i <= n; i++) line = line "," $i; print line }' "${1:--}"
+}
 # expect_refusal NAME RC_WANTED PATTERN -- ARGS...: runs miqd-run, which must exit with
 # RC_WANTED ("nonzero" for any failure) within 30 s, print PATTERN and start no work.
 expect_refusal() {
@@ -136,7 +140,7 @@ kill)
   while kill -0 "$pid" 2>/dev/null; do
     if snapshot=$(cat "$work/watched/metrics.csv" 2>/dev/null); then
       reads=$((reads + 1))
-      if [[ -z $snapshot || $reference != "$(sed 's/,[^,]*$//' <<<"$snapshot")"* ]]; then
+      if [[ -z $snapshot || $reference != "$(rows <<<"$snapshot")"* ]]; then
         fail "metrics.csv read during the run is not a prefix of the complete one (${#snapshot} bytes)"
         break
       fi

@@ -19,8 +19,12 @@ export MIQD_PLOT_SCRIPT=/nonexistent/miqd_plot.py  # no pictures: shorter runs
 failures=0
 
 fail() { echo "FAIL: $*" >&2; failures=$((failures + 1)); }
-# The metric rows without the wall-clock column, which differs between runs.
-rows() { sed 's/,[^,]*$//' "$1"; }
+# metrics.csv (file $1, or stdin) without its timing columns, from the first time_ column on:
+# they vary from run to run.
+rows() {
+  awk -F, 'NR == 1 { n = NF; for (i = 1; i <= NF; i++) if ($i ~ /^time_/) { n = i - 1; break } }
+           { line = $1; for (i = 2; i <= n; i++) line = line "," $i; print line }' "${1:--}"
+}
 # Whether run folders A and B hold the same archive (every NumPy file) and metrics.
 same_run() {
   local a=$1 b=$2 f

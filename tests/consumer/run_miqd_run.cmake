@@ -1,6 +1,6 @@
 # End-to-end check of the miqd-run program on the cheap task:
 #  1. a run of TOTAL iterations, and a run stopped at SPLIT then resumed to TOTAL, write the same
-#     metrics.csv (all columns but the wall-clock seconds) and all the output files;
+#     metrics.csv (all columns but the timings) and all the output files;
 #  2. a resume from a corrupted checkpoint (both copies) is refused with a message, and the
 #     files are left as they were;
 #  3. bad flags are refused with exit code 2.
@@ -13,11 +13,21 @@ function(run_ok)
     message(FATAL_ERROR "miqd-run ${ARGV} failed (${rc}):\n${out}\n${err}")
   endif()
 endfunction()
-function(strip_seconds path outvar)
+# The rows of a metrics.csv without its timing columns (from the first time_ column on),
+# which vary from run to run.
+function(strip_timings path outvar)
   file(STRINGS ${path} lines)
+  list(GET lines 0 header)
+  string(REPLACE "," ";" columns "${header}")
+  list(FIND columns time_evaluation first)
+  if(first EQUAL -1)
+    message(FATAL_ERROR "${path} has no time_evaluation column: ${header}")
+  endif()
   set(result "")
   foreach(line IN LISTS lines)
-    string(REGEX REPLACE ",[^,]*$" "" line "${line}")
+    string(REPLACE "," ";" fields "${line}")
+    list(SUBLIST fields 0 ${first} kept)
+    string(JOIN "," line ${kept})
     string(APPEND result "${line}\n")
   endforeach()
   set(${outvar} "${result}" PARENT_SCOPE)
@@ -33,8 +43,8 @@ foreach(f config.json metrics.csv checkpoint.bin checkpoint.bin.prev archive.png
     message(FATAL_ERROR "miqd-run did not write ${f}")
   endif()
 endforeach()
-strip_seconds(${WORK_DIR}/full/metrics.csv full)
-strip_seconds(${WORK_DIR}/split/metrics.csv split)
+strip_timings(${WORK_DIR}/full/metrics.csv full)
+strip_timings(${WORK_DIR}/split/metrics.csv split)
 if(NOT full STREQUAL split)
   message(FATAL_ERROR "resumed run differs from the uninterrupted one:\n${full}\n---\n${split}")
 endif()

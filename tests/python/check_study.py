@@ -68,8 +68,17 @@ for (task, algo, seed), r in rows.items():
     for k in ("qd_score", "coverage", "max_fitness", "wall_seconds"):
         assert math.isfinite(float(r[k])), (k, r)
 summary = (study / "summary.md").read_text()
-for name in list(TASKS) + ALGORITHMS + ["rank", "75%", "Offspring per emitter", "| miqd | 2 |"]:
+for name in list(TASKS) + ALGORITHMS + ["rank", "75%", "Offspring per emitter", "| miqd | 2 |",
+                                       "Seconds per iteration in each phase"]:
     assert name in summary, f"summary.md does not mention {name}"
+# The phase table: MAP-Elites spends nothing in a critic, MIQD does.
+for task in TASKS:
+    section = summary.split(f"## {task}")[1].split("\n## ")[0]
+    table = [line for line in section.split("Seconds per iteration in each phase")[1].splitlines() if line.startswith("|")]
+    header = [c.strip() for c in table[0].strip("|").split("|")]
+    cells = {line.strip("|").split("|")[0].strip(): [c.strip() for c in line.strip("|").split("|")] for line in table[2:]}
+    critic = header.index("critic")
+    assert float(cells["miqd"][critic]) > 0 and float(cells["map-elites"][critic]) == 0, (task, table)
 assert (study / "study.json").stat().st_size > 0
 for run in rows:
     assert (study / "runs" / run[0] / run[1] / f"seed-{run[2]}" / "config.json").exists(), run

@@ -13,6 +13,7 @@
 #include <span>
 #include <vector>
 
+#include <miqd/algorithm/phase_times.hpp>
 #include <miqd/core/eigen.hpp>
 #include <miqd/core/error.hpp>
 #include <miqd/core/rng.hpp>
@@ -74,6 +75,7 @@ class CemEmitter {
   template <class Ctx>
   void emit(Ctx& ctx, Rng& rng, MatrixX<float>& out, std::size_t first, std::size_t count) {
     if (count == 0) return;
+    PhaseTimer time(ctx.phases, Phase::cem);
     if (!cem_) start_from_best(ctx.archive);
     const std::size_t size = cem_->dim();
     cem_->ask(rng, std::span<float>(out.col(static_cast<Eigen::Index>(first)).data(), count * size));
@@ -81,14 +83,14 @@ class CemEmitter {
 
   /**
    * @brief Refits the distribution to the best half of the batch's valid teams.
-   * @param ctx the loop context (unused).
+   * @param ctx the loop context (its phase times).
    * @param batch the evaluated teams, one per column.
    * @param results their results (invalid ones are skipped).
    */
   template <class Ctx, class Batch, class Results>
   void observe(Ctx& ctx, const Batch& batch, const Results& results) {
-    (void)ctx;
     if (!cem_) return;  // the initial teams: the distribution starts at the first emit
+    PhaseTimer time(ctx.phases, Phase::cem);
     std::vector<float> teams;
     std::vector<double> fitness;
     const auto size = static_cast<std::size_t>(batch.rows());

@@ -6,6 +6,7 @@
 
 #include <cstddef>
 
+#include <miqd/algorithm/phase_times.hpp>
 #include <miqd/env/rollout.hpp>
 #include <miqd/nn/team.hpp>
 #include <miqd/parallel/thread_pool.hpp>
@@ -29,6 +30,9 @@ struct Context {
   parallel::ThreadPool& pool;           ///< workers for independent per-offspring work
   const env::RolloutOptions& rollout;   ///< how offspring are evaluated
   std::size_t iteration;                ///< 1-based index of the current iteration
+  /// Where the emitters add the time of their phases (PhaseTimer); null when no one
+  /// collects them (an emitter driven outside a QdLoop).
+  PhaseTimes* phases = nullptr;
 };
 
 }  // namespace miqd::algorithm

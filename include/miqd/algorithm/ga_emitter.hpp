@@ -99,6 +99,7 @@ class BasicGaEmitter {
   template <class Ctx>
   void emit(Ctx& ctx, Rng& rng, MatrixX<float>& out, std::size_t first, std::size_t count) {
     if (count == 0) return;
+    PhaseTimer time(ctx.phases, Phase::genetic);
     const auto& archive = ctx.archive;
     const std::size_t size = archive.solution_size();
     variation::TeamCrossover crossover(ctx.layout.agent_offsets(), p_.crossover);

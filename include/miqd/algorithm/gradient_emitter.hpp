@@ -20,6 +20,7 @@
 #include <miqd/algorithm/detail/buffer_layout.hpp>
 #include <miqd/algorithm/gradient/conditioning.hpp>
 #include <miqd/algorithm/gradient/target_values.hpp>
+#include <miqd/algorithm/phase_times.hpp>
 #include <miqd/core/eigen.hpp>
 #include <miqd/core/error.hpp>
 #include <miqd/core/rng.hpp>
@@ -149,6 +150,11 @@ concept SplitTrainableReward =
  * parents unchanged (injected actors are still injected); archive targets also wait for
  * the archive's first elite before the critic trains.
  *
+ * Each part's time goes to the loop's PhaseTimes (Context::phases): the batches' draws to
+ * `sampling`, conditioning, candidates and V(s') to `targets`, the heads' steps to
+ * `critic`, the intrinsic reward's steps and r' to `intrinsic`, the greedy actor to
+ * `actor`, emit() to `policy_gradient` and observe() to `replay`.
+ *
  * Models algorithm::Emitter; buffer, critic, a learned actor and a learned intrinsic
  * reward are checkpointed with save()/load().
  */
@@ -235,26 +241,34 @@ class GradientEmitter {
     targets_.begin_prepare();
     if (!trainable() || !targets_.ready(ctx.archive)) return;
     parallel::ThreadPool* pool = &ctx.pool;
+    PhaseTimes* times = ctx.phases;
     GradientStats s;
     double intrinsic = 0;
     const std::size_t steps = gp_.critic_steps;
     std::size_t cur = 0;
-    if (steps > 0) intrinsic += draw_batch(batches_[cur], rng, true);
+    if (steps > 0) intrinsic += draw_batch(batches_[cur], rng, true, times);
     for (std::size_t k = 0; k < steps; ++k) {
       const rl::Batch<float>& batch = batches_[cur];
-      td_targets_impl(ctx.archive, batch, rng, y_, pool, true);
+      td_targets_impl(ctx.archive, batch, rng, y_, pool, true, times);
       const bool more = k + 1 < steps;
       rl::Batch<float>& next = batches_[1 - cur];
       double next_intrinsic = 0;
-      if (more) next_intrinsic = draw_batch(next, rng, false);
-      s.critic_loss += critic_->update(batch.states, batch.actions, d_, y_, pool, targets_.critic_update(), [&] {
-        if constexpr (detail::SplitTrainableReward<Intrinsic>) {
-          if (more) next_intrinsic = intrinsic_->train(next, std::span<const std::size_t>(perm_));
-        }
-      });
+      if (more) next_intrinsic = draw_batch(next, rng, false, times);
+      double beside_seconds = 0;  // measured on the task's thread, added below
+      {
+        PhaseTimer t(times, Phase::critic);
+        s.critic_loss += critic_->update(batch.states, batch.actions, d_, y_, pool, targets_.critic_update(), [&] {
+          if constexpr (detail::SplitTrainableReward<Intrinsic>) {
+            PhaseTimer beside(beside_seconds);
+            if (more) next_intrinsic = intrinsic_->train(next, std::span<const std::size_t>(perm_));
+          }
+        });
+      }
+      if (times != nullptr) (*times)[Phase::intrinsic] += beside_seconds;
       if (more) intrinsic += next_intrinsic;
       ++s.critic_steps;
       double q = 0;
+      PhaseTimer t(times, Phase::actor);
       if (targets_.after_critic_step(*critic_, batch, d_, q) > 0) {
         s.actor_q += q;
         ++s.actor_steps;
@@ -331,6 +345,7 @@ class GradientEmitter {
     require_setup();
     if constexpr (requires { conditioning_.clear(); }) conditioning_.clear();
     if (count == 0) return;
+    PhaseTimer time(ctx.phases, Phase::policy_gradient);
     const auto& archive = ctx.archive;
     const std::size_t n_injected = targets_.injected(count);
     const std::size_t n_pg = count - n_injected;
@@ -361,14 +376,14 @@ class GradientEmitter {
   /**
    * @brief Adds every valid episode of the batch to the buffer (and to an intrinsic reward
    * that keeps descriptors).
-   * @param ctx the loop context (unused). @param batch the teams (unused).
+   * @param ctx the loop context (its phase times). @param batch the teams (unused).
    * @param results their results, with transitions, one per column.
    */
   template <class Ctx, class Batch, class Results>
   void observe(Ctx& ctx, const Batch& batch, const Results& results) {
-    (void)ctx;
     (void)batch;
     require_setup();
+    PhaseTimer time(ctx.phases, Phase::replay);
     for (std::size_t j = 0; j < results.size(); ++j) {
       const auto& r = results[j];
       if (!r.valid || r.transitions.steps == 0) continue;
@@ -427,12 +442,17 @@ class GradientEmitter {
   // Samples a batch and takes the intrinsic reward's random draws for it; a reward whose
   // step does not split trains here, and so does a split one when `train_now` (the first
   // batch, with no critic step beside). Returns the training estimate of a step taken here.
-  double draw_batch(rl::Batch<float>& batch, Rng& rng, bool train_now) {
-    buffer_->sample(batch, gp_.batch_size, rng);
+  double draw_batch(rl::Batch<float>& batch, Rng& rng, bool train_now, PhaseTimes* times = nullptr) {
+    {
+      PhaseTimer t(times, Phase::sampling);
+      buffer_->sample(batch, gp_.batch_size, rng);
+    }
     if constexpr (detail::SplitTrainableReward<Intrinsic>) {
+      PhaseTimer t(times, Phase::intrinsic);
       intrinsic_->draw_marginals(batch.size(), rng, perm_);
       if (train_now) return intrinsic_->train(batch, std::span<const std::size_t>(perm_));
     } else if constexpr (intrinsic::TrainableIntrinsicReward<Intrinsic>) {
+      PhaseTimer t(times, Phase::intrinsic);
       return intrinsic_->train(batch, rng);
     }
     return 0.0;
@@ -441,10 +461,18 @@ class GradientEmitter {
   // Steps 1-4 of a critic step: conditioning (when `condition`), candidates, reward, TD targets.
   template <class Archive>
   void td_targets_impl(const Archive& archive, const rl::Batch<float>& batch, Rng& rng, MatrixX<float>& y,
-                       parallel::ThreadPool* pool, bool condition) {
-    if (condition) conditioning_.condition(batch, rng, d_, targets_matrix_);
-    targets_.choose(archive, targets_matrix_, rng);
-    critic_rewards(batch, targets_matrix_, rewards_);
+                       parallel::ThreadPool* pool, bool condition, PhaseTimes* times = nullptr) {
+    {
+      PhaseTimer t(times, Phase::targets);
+      if (condition) conditioning_.condition(batch, rng, d_, targets_matrix_);
+      targets_.choose(archive, targets_matrix_, rng);
+    }
+    {
+      // r' is the intrinsic reward's forwards, where there is one.
+      PhaseTimer t(times, Use == RewardUse::none ? Phase::targets : Phase::intrinsic);
+      critic_rewards(batch, targets_matrix_, rewards_);
+    }
+    PhaseTimer t(times, Phase::targets);
     rl::td_targets(*critic_, batch, d_, rewards_, targets_, rng, next_, y, pool);
   }
 

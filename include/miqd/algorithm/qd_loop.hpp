@@ -22,6 +22,7 @@
 #include <miqd/algorithm/apportion.hpp>
 #include <miqd/algorithm/concepts.hpp>
 #include <miqd/algorithm/context.hpp>
+#include <miqd/algorithm/phase_times.hpp>
 #include <miqd/archive/concepts.hpp>
 #include <miqd/archive/metrics.hpp>
 #include <miqd/core/eigen.hpp>
@@ -74,6 +75,10 @@ struct IterationStats {
   /// The same counts per emitter, in bundle order (empty for the initialisation, whose
   /// random teams are no emitter's).
   std::vector<EmitterStats> per_emitter{};
+  /// Wall-clock seconds of the iteration's phases (emitters' training and offspring, the
+  /// evaluation when step() ran it, the archive). Timings, unlike everything else here,
+  /// vary from run to run.
+  PhaseTimes phases{};
 };
 
 /**
@@ -333,6 +338,7 @@ class QdLoop {
   const EvaluationRequest& ask() {
     if (pending_) throw Error("QdLoop::ask: the batch of iteration " + std::to_string(request_.iteration) +
                               " was asked and not told; tell() its results first");
+    phases_ = PhaseTimes{};
     request_.options = params_.rollout;
     request_.options.record_transitions = needs_transitions();
     if (evaluations_ == 0) {
@@ -491,7 +497,7 @@ class QdLoop {
   }
 
   context_type context() {
-    return context_type{archive_, layout_, env_, pool_, params_.rollout, iteration_};
+    return context_type{archive_, layout_, env_, pool_, params_.rollout, iteration_, &phases_};
   }
 
   bool needs_transitions() const {
@@ -504,7 +510,14 @@ class QdLoop {
   // ask(), the loop's evaluator, tell().
   IterationStats evaluate_and_tell() {
     const EvaluationRequest& request = ask();
-    return tell(evaluator_.evaluate_teams(layout_, request.teams, request.streams, request.options));
+    results_type results;
+    double evaluation = 0;
+    {
+      PhaseTimer t(evaluation);
+      results = evaluator_.evaluate_teams(layout_, request.teams, request.streams, request.options);
+    }
+    phases_[Phase::evaluation] += evaluation;
+    return tell(std::move(results));
   }
 
   // What tell() needs of each result, checked before anything changes.
@@ -572,6 +585,7 @@ class QdLoop {
         if (!results[j].valid) ++stats.per_emitter[owner[j]].invalid;
       }
     }
+    PhaseTimer archive_time(&phases_, Phase::archive);
     if (!fitness.empty()) {
       const auto status = archive_.add(solutions, fitness, descriptors);
       std::size_t k = 0;
@@ -592,10 +606,12 @@ class QdLoop {
         }
       }
     }
+    stats.metrics = metrics();
+    archive_time.stop();
     context_type ctx = context();
     std::apply([&](auto&... e) { (e.observe(ctx, batch, results), ...); }, emitters_);
     stats.evaluations = evaluations_;
-    stats.metrics = metrics();
+    stats.phases = phases_;
     return stats;
   }
 
@@ -611,6 +627,7 @@ class QdLoop {
   std::size_t evaluations_ = 0;
   EvaluationRequest request_;    // the batch last asked
   bool pending_ = false;         // asked and not told
+  PhaseTimes phases_;            // the times of the iteration being run (IterationStats::phases)
 };
 
 }  // namespace miqd::algorithm
