@@ -12,7 +12,6 @@
 #include <concepts>
 #include <cstddef>
 #include <memory>
-#include <optional>
 #include <span>
 #include <string>
 #include <utility>
@@ -238,11 +237,13 @@ class TargetActorValues {
  * The teams are read in place: the spans given to set_teams() must stay valid while
  * next_values() may run.
  *
- * Order of work: every candidate's actions are computed first (team by team, each with
- * its smoothing noise drawn in turn), then each target head scores all candidates
+ * Order of work: every candidate's actions are computed first (with a pool, one task per
+ * candidate, each on its own view of its team), then the smoothing noise is drawn for each
+ * candidate in team order, then each target head scores all candidates
  * (TwinCritic::target_min_q over several action sets; with a pool, the two heads are two
- * tasks), then the maximum is taken over the candidates in team order. Only the heads
- * run concurrently, each on its own network, so the values do not depend on the pool.
+ * tasks), then the maximum is taken over the candidates in team order. A task computes
+ * what the serial order computes, with the same code on its own objects, and every random
+ * draw stays on the caller in the serial order, so the values do not depend on the pool.
  *
  * @tparam T scalar type.
  */
@@ -272,7 +273,9 @@ class TeamSetMaxValues {
                                shape_->num_parameters());
     }
     teams_ = std::move(teams);
-    if (!teams_.empty() && !actor_) actor_.emplace(shape_, teams_.front());
+    // One actor view per candidate (so that their forwards can run concurrently), each
+    // rebound to its team in next_values().
+    while (actors_.size() < teams_.size()) actors_.emplace_back(shape_, teams_[actors_.size()]);
   }
 
   /// Number of candidate teams.
@@ -323,10 +326,10 @@ class TeamSetMaxValues {
     if (q_.size() < k) q_.resize(k);
     for (std::size_t i = 0; i < k; ++i) {
       u_[i].resize(static_cast<Eigen::Index>(shape_->action_size()), n);
-      actor_->rebind(teams_[i]);
-      actor_->forward(batch.next_observations, u_[i]);
-      detail::smooth_actions(u_[i], smoothing_, rng);
+      actors_[i].rebind(teams_[i]);
     }
+    parallel::run(pool, k, [&](std::size_t i, std::size_t) { actors_[i].forward(batch.next_observations, u_[i]); });
+    for (std::size_t i = 0; i < k; ++i) detail::smooth_actions(u_[i], smoothing_, rng);
     critic.target_min_q(batch.next_states, std::span<const MatrixX<T>>(u_.data(), k), d,
                         std::span<MatrixX<T>>(q_.data(), k), pool);
     for (std::size_t i = 0; i < k; ++i) {
@@ -338,7 +341,7 @@ class TeamSetMaxValues {
     }
   }
 
-  std::optional<detail::TeamBatchActor<T>> actor_;
+  std::vector<detail::TeamBatchActor<T>> actors_;  // one per candidate
   std::vector<MatrixX<T>> u_, q_;  // each candidate's actions and min_j Q'_j
 };
 
