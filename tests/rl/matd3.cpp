@@ -1,5 +1,6 @@
 #include <doctest/doctest.h>
 
+#include <miqd/parallel/thread_pool.hpp>
 #include <miqd/rl/greedy_actor.hpp>
 #include <miqd/rl/matd3.hpp>
 #include <miqd/rl/replay_buffer.hpp>
@@ -248,6 +249,30 @@ TEST_CASE("GreedyTeamActor: the first step follows the sign of d(-mean Q1(s, pi(
   const VectorX<double> expected = 0.25 * now + 0.75 * target0;
   CHECK((Eigen::Map<const VectorX<double>>(greedy.target_parameters().data(), theta0.size()) -
          expected).cwiseAbs().maxCoeff() < 1e-15);
+}
+
+TEST_CASE("GreedyTeamActor: Q_1's part on a pool takes the same steps as on the caller") {
+  // The batch's columns are split into two fixed halves whatever the pool; 9 columns (4 and
+  // 5) and 1 column (an empty first half) included.
+  for (const Eigen::Index n : {Eigen::Index{9}, Eigen::Index{1}, Eigen::Index{256}}) {
+    CAPTURE(n);
+    miqd::Rng rng(21);
+    const auto layouts = small_team(Activation::tanh);
+    rl::TwinCritic<float> critic(4, 3, tiny_critic(), rng);
+    rl::GreedyTeamActor<float> inline_actor(layouts, {}, rng);
+    miqd::Rng copy_rng(21);
+    rl::TwinCritic<float> critic_copy(4, 3, tiny_critic(), copy_rng);
+    rl::GreedyTeamActor<float> pooled_actor(layouts, {}, copy_rng);
+    miqd::parallel::ThreadPool pool(2);
+    for (int step = 0; step < 3; ++step) {
+      const auto batch = random_batch<float>(n, rng);
+      const double q_inline = inline_actor.update(critic, batch);
+      const double q_pooled = pooled_actor.update(critic_copy, batch, MatrixX<float>(), &pool);
+      CHECK(q_inline == q_pooled);
+    }
+    const auto a = inline_actor.parameters(), b = pooled_actor.parameters();
+    CHECK(std::equal(a.begin(), a.end(), b.begin()));
+  }
 }
 
 TEST_CASE("Matd3::critic_step uses the provider's V(s') in y = r + gamma (1 - done) V") {

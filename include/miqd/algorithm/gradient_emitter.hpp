@@ -269,7 +269,7 @@ class GradientEmitter {
       ++s.critic_steps;
       double q = 0;
       PhaseTimer t(times, Phase::actor);
-      if (targets_.after_critic_step(*critic_, batch, d_, q) > 0) {
+      if (targets_.after_critic_step(*critic_, batch, d_, q, pool) > 0) {
         s.actor_q += q;
         ++s.actor_steps;
       }

@@ -6,8 +6,8 @@
  */
 #pragma once
 
-#include <cstddef>
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <istream>
 #include <ostream>
@@ -29,6 +29,7 @@
 #include <miqd/io/record.hpp>
 #include <miqd/nn/team.hpp>
 #include <miqd/nn/adam.hpp>
+#include <miqd/parallel/thread_pool.hpp>
 #include <miqd/rl/detail/team_actor.hpp>
 #include <miqd/rl/replay_buffer.hpp>
 #include <miqd/rl/twin_critic.hpp>
@@ -146,16 +147,20 @@ class GreedyTeamActor {
    * @param critic the critic (its head Q_1 is differentiated, not trained).
    * @param batch the batch (states and observations are read).
    * @param d conditioning for a conditioned critic, conditioning_size x n (empty otherwise).
+   * @param pool runs Q_1's forward and action gradient on the two halves of the batch's
+   *        columns as two tasks, or nullptr to run them in turn on the calling thread.
+   *        The halves are the same either way, and so are the results.
    * @return the batch mean of Q_1 before the step.
    */
   double update(const TwinCritic<T>& critic, const Batch<T>& batch,
-                const Eigen::Ref<const MatrixX<T>>& d = MatrixX<T>()) {
-    if (!qgrad_ || bound_critic_ != &critic) {
-      qgrad_ = std::make_unique<CriticActionGradient<T>>(critic);
+                const Eigen::Ref<const MatrixX<T>>& d = MatrixX<T>(), parallel::ThreadPool* pool = nullptr) {
+    if (bound_critic_ != &critic) {
+      for (auto& q : qgrad_) q = std::make_unique<CriticActionGradient<T>>(critic);
       bound_critic_ = &critic;
     }
-    return detail::team_actor_step(actor_, *qgrad_, batch, d, mspan(params_vec_), adam_, ws_,
-                                   shape_->action_size());
+    CriticActionGradient<T>* const parts[kCriticParts] = {qgrad_[0].get(), qgrad_[1].get()};
+    return detail::team_actor_step(actor_, std::span<CriticActionGradient<T>* const>(parts), pool, batch, d,
+                                   mspan(params_vec_), adam_, ws_, shape_->action_size());
   }
 
   /**
@@ -239,7 +244,9 @@ class GreedyTeamActor {
   detail::TeamBatchActor<T> actor_;  // views params_vec_ (heap storage: survives moves)
   nn::Adam<T> adam_;
   detail::ActorStepWorkspace<T> ws_;
-  std::unique_ptr<CriticActionGradient<T>> qgrad_;
+  // Q_1's part of the step is split into this many fixed column blocks (see update()).
+  static constexpr std::size_t kCriticParts = 2;
+  std::array<std::unique_ptr<CriticActionGradient<T>>, kCriticParts> qgrad_;  // one workspace per block
   const TwinCritic<T>* bound_critic_ = nullptr;
 };
 

@@ -83,9 +83,10 @@ struct Matd3Stats {
  * heads' forwards for V(s'), then each head's forward, backward, Adam step and Polyak
  * step). The steps themselves stay one chain in their order, and everything drawn from
  * `rng` (batches, smoothing noise) is drawn on the caller in the same order as without a
- * pool; the actor step, which reads the updated Q_1 and feeds the next target, stays on
- * the caller. So the trained networks are bit for bit the same with or without a pool and
- * for any pool size.
+ * pool; the actor step, which reads the updated Q_1 and feeds the next target, follows the
+ * heads, with Q_1's forward and action gradient on the two halves of the batch as two
+ * tasks (GreedyTeamActor::update). So the trained networks are bit for bit the same with
+ * or without a pool and for any pool size.
  *
  * @tparam T scalar type.
  */
@@ -281,7 +282,7 @@ class Matd3 {
       ++stats.critic_steps;
       ++steps_;
       if (actor_turn) {
-        stats.actor_q += actor_.update(critic_, batch_, none);
+        stats.actor_q += actor_.update(critic_, batch_, none, pool);
         actor_.soft_update_target();
         ++stats.actor_steps;
       }

@@ -149,17 +149,20 @@ class ActorTargets {
   /**
    * @brief The delayed actor step after critic step number `steps()` (then counted): every
    * agent's actor climbs Q_1 on the batch `next_values()` last saw; the target actors follow.
+   * With a pool, Q_1's forward and action gradient run as two tasks on the two halves of
+   * the batch (rl::GreedyTeamActor::update; the same result without one).
    * @return the batch mean of Q_1 before the step in `q`; 1 when a step was taken.
    */
   std::size_t after_critic_step(const rl::TwinCritic<float>& critic, const rl::Batch<float>& batch,
-                                const Eigen::Ref<const MatrixX<float>>& d, double& q) {
+                                const Eigen::Ref<const MatrixX<float>>& d, double& q,
+                                parallel::ThreadPool* pool = nullptr) {
     const bool turn = actor_turn(steps_);
     ++steps_;
     if (!turn) return 0;
     if (c_ > 0) {
-      q = actor_->update(critic, conditioned_batch_, d);
+      q = actor_->update(critic, conditioned_batch_, d, pool);
     } else {
-      q = actor_->update(critic, batch, MatrixX<float>());
+      q = actor_->update(critic, batch, MatrixX<float>(), pool);
     }
     actor_->soft_update_target();
     return 1;
@@ -308,7 +311,8 @@ class ArchiveTargets {
   }
   /// No actor step.
   std::size_t after_critic_step(const rl::TwinCritic<float>&, const rl::Batch<float>&,
-                                const Eigen::Ref<const MatrixX<float>>&, double&) noexcept {
+                                const Eigen::Ref<const MatrixX<float>>&, double&,
+                                parallel::ThreadPool* = nullptr) noexcept {
     return 0;
   }
   /// Injects nothing.

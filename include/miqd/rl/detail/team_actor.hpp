@@ -21,6 +21,7 @@
 #include <miqd/nn/layout.hpp>
 #include <miqd/nn/mlp.hpp>
 #include <miqd/nn/team.hpp>
+#include <miqd/parallel/thread_pool.hpp>
 #include <miqd/rl/replay_buffer.hpp>
 #include <miqd/rl/twin_critic.hpp>
 
@@ -128,10 +129,15 @@ struct ActorStepWorkspace {
 // The other agents' actions are their own actors' outputs, held fixed for agent a's
 // gradient: the product rule makes the joint gradient exactly the per-agent ones stacked,
 // and Adam is element-wise, so one Adam over the flat vector equals one per agent.
-// Returns the batch mean of Q_1 before the step.
+//
+// The critic's part, Q_1's forward and its action gradient, is column by column: it is
+// computed over parts.size() fixed blocks of the batch's columns, block p by parts[p] (each
+// its own workspace), as tasks on `pool` (inline, in block order, without one). The
+// blocks depend on parts.size() only, never on the pool, so neither do the results.
+// Returns the batch mean of Q_1 before the step (the blocks' means, weighted).
 template <class T, class Optimiser>
-double team_actor_step(TeamBatchActor<T>& actor, CriticActionGradient<T>& critic_grad,
-                       const Batch<T>& batch,
+double team_actor_step(TeamBatchActor<T>& actor, std::span<CriticActionGradient<T>* const> parts,
+                       parallel::ThreadPool* pool, const Batch<T>& batch,
                        const std::type_identity_t<Eigen::Ref<const MatrixX<T>>>& d,
                        std::type_identity_t<std::span<T>> params, Optimiser& opt, ActorStepWorkspace<T>& ws,
                        std::size_t action_size) {
@@ -144,11 +150,50 @@ double team_actor_step(TeamBatchActor<T>& actor, CriticActionGradient<T>& critic
     ws.grad.resize(static_cast<Eigen::Index>(params.size()));
   }
   actor.forward(batch.observations, ws.actions);
-  const double mean_q = critic_grad.compute(batch.states, ws.actions, d, ws.dq_du);
+  const auto blocks = static_cast<Eigen::Index>(parts.size());
+  std::vector<double> means(parts.size(), 0.0);
+  auto block = [&](std::size_t p, std::size_t) {
+    const auto pi = static_cast<Eigen::Index>(p);
+    const Eigen::Index c0 = n * pi / blocks, cn = n * (pi + 1) / blocks - c0;
+    if (cn == 0) return;
+    if (d.size() > 0) {
+      means[p] = parts[p]->compute(batch.states.middleCols(c0, cn), ws.actions.middleCols(c0, cn),
+                                   d.middleCols(c0, cn), ws.dq_du.middleCols(c0, cn));
+    } else {
+      means[p] = parts[p]->compute(batch.states.middleCols(c0, cn), ws.actions.middleCols(c0, cn), d,
+                                   ws.dq_du.middleCols(c0, cn));
+    }
+  };
+  if (parts.size() == 1) {
+    block(0, 0);
+  } else {
+    parallel::run(pool, parts.size(), block);
+  }
+  double mean_q = means[0];
+  if (parts.size() > 1) {
+    mean_q = 0;
+    for (Eigen::Index p = 0; p < blocks; ++p) {
+      const Eigen::Index cn = n * (p + 1) / blocks - n * p / blocks;
+      mean_q += means[static_cast<std::size_t>(p)] * static_cast<double>(cn);
+    }
+    mean_q /= static_cast<double>(n);
+  }
   ws.dq_du *= T(-1) / static_cast<T>(n);  // dL/du
   actor.backward(ws.dq_du, std::span<T>(ws.grad.data(), params.size()));
   opt.step(params, std::span<const T>(ws.grad.data(), params.size()));
   return mean_q;
+}
+
+// As above with the critic's part on one workspace, on the calling thread.
+template <class T, class Optimiser>
+double team_actor_step(TeamBatchActor<T>& actor, CriticActionGradient<T>& critic_grad,
+                       const Batch<T>& batch,
+                       const std::type_identity_t<Eigen::Ref<const MatrixX<T>>>& d,
+                       std::type_identity_t<std::span<T>> params, Optimiser& opt, ActorStepWorkspace<T>& ws,
+                       std::size_t action_size) {
+  CriticActionGradient<T>* const one[1] = {&critic_grad};
+  return team_actor_step(actor, std::span<CriticActionGradient<T>* const>(one), nullptr, batch, d, params, opt,
+                         ws, action_size);
 }
 
 }  // namespace miqd::rl::detail
