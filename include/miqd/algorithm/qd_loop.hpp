@@ -510,13 +510,9 @@ class QdLoop {
   // ask(), the loop's evaluator, tell().
   IterationStats evaluate_and_tell() {
     const EvaluationRequest& request = ask();
-    results_type results;
-    double evaluation = 0;
-    {
-      PhaseTimer t(evaluation);
-      results = evaluator_.evaluate_teams(layout_, request.teams, request.streams, request.options);
-    }
-    phases_[Phase::evaluation] += evaluation;
+    PhaseTimer evaluation(&phases_, Phase::evaluation);
+    results_type results = evaluator_.evaluate_teams(layout_, request.teams, request.streams, request.options);
+    evaluation.stop();
     return tell(std::move(results));
   }
 

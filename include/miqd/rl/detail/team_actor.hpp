@@ -121,6 +121,7 @@ template <class T>
 struct ActorStepWorkspace {
   MatrixX<T> actions, dq_du;
   VectorX<T> grad;
+  std::vector<double> block_means;  // Q_1's mean over each column block
 };
 
 // One deterministic-policy-gradient step of every agent of a team (MATD3; paper eq. 9):
@@ -151,30 +152,23 @@ double team_actor_step(TeamBatchActor<T>& actor, std::span<CriticActionGradient<
   }
   actor.forward(batch.observations, ws.actions);
   const auto blocks = static_cast<Eigen::Index>(parts.size());
-  std::vector<double> means(parts.size(), 0.0);
+  auto first_column = [&](Eigen::Index p) { return n * p / blocks; };
+  ws.block_means.assign(parts.size(), 0.0);
   auto block = [&](std::size_t p, std::size_t) {
     const auto pi = static_cast<Eigen::Index>(p);
-    const Eigen::Index c0 = n * pi / blocks, cn = n * (pi + 1) / blocks - c0;
+    const Eigen::Index c0 = first_column(pi), cn = first_column(pi + 1) - c0;
     if (cn == 0) return;
-    if (d.size() > 0) {
-      means[p] = parts[p]->compute(batch.states.middleCols(c0, cn), ws.actions.middleCols(c0, cn),
-                                   d.middleCols(c0, cn), ws.dq_du.middleCols(c0, cn));
-    } else {
-      means[p] = parts[p]->compute(batch.states.middleCols(c0, cn), ws.actions.middleCols(c0, cn), d,
-                                   ws.dq_du.middleCols(c0, cn));
-    }
+    const auto s = batch.states.middleCols(c0, cn);
+    const auto u = ws.actions.middleCols(c0, cn);
+    auto g = ws.dq_du.middleCols(c0, cn);
+    ws.block_means[p] = d.size() > 0 ? parts[p]->compute(s, u, d.middleCols(c0, cn), g) : parts[p]->compute(s, u, d, g);
   };
-  if (parts.size() == 1) {
-    block(0, 0);
-  } else {
-    parallel::run(pool, parts.size(), block);
-  }
-  double mean_q = means[0];
+  parallel::run(pool, parts.size(), block);
+  double mean_q = ws.block_means[0];
   if (parts.size() > 1) {
     mean_q = 0;
     for (Eigen::Index p = 0; p < blocks; ++p) {
-      const Eigen::Index cn = n * (p + 1) / blocks - n * p / blocks;
-      mean_q += means[static_cast<std::size_t>(p)] * static_cast<double>(cn);
+      mean_q += ws.block_means[static_cast<std::size_t>(p)] * static_cast<double>(first_column(p + 1) - first_column(p));
     }
     mean_q /= static_cast<double>(n);
   }
