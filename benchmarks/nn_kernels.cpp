@@ -8,8 +8,13 @@
 //   actor/batch256     the actor on a batch of 256 observations
 //   critic/step256     25-256-256-1 relu critic at batch 256: forward, backward (parameter
 //                      and input gradients) and one Adam step
+//   torch/...          the three network cases through libtorch's C++ API (torch::nn::Linear
+//                      layers, torch::optim::Adam), built when CMake finds Debian's
+//                      libtorch-dev (MIQD_BENCH_LIBTORCH); one intra-op thread, its BLAS
+//                      (OpenBLAS, libopenblas0-pthread) at one thread
 // Every case reports heap allocations per iteration ("allocs/iter", counted by replacing
-// malloc in this program) and a rate; at the end a table gives the ratios.
+// malloc in this program) and a rate; at the end a table gives the ratios, and with libtorch
+// miqd's speedup over it for each shape, against the targets.
 //
 // Build and run (Release, -march=native comes from the benchmarks' CMake target):
 //   cmake -S . -B build/release -DMIQD_BUILD_BENCHMARKS=ON
@@ -22,6 +27,7 @@
 #include <benchmark/benchmark.h>
 
 #include <atomic>
+#include <cerrno>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -29,6 +35,7 @@
 #include <cstdlib>
 #include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 #if defined(__AVX512F__) || defined(__AVX2__)
@@ -36,6 +43,11 @@
 #endif
 
 #include <Eigen/Core>
+
+#if MIQD_BENCH_WITH_TORCH
+#include <dlfcn.h>
+#include <torch/torch.h>
+#endif
 
 #include <miqd/core/rng.hpp>
 #include <miqd/nn/adam.hpp>
@@ -50,6 +62,7 @@ extern "C" {
 void* __libc_malloc(std::size_t);
 void* __libc_calloc(std::size_t, std::size_t);
 void* __libc_realloc(void*, std::size_t);
+void* __libc_memalign(std::size_t, std::size_t);
 void __libc_free(void*);
 }
 
@@ -69,6 +82,20 @@ void* calloc(std::size_t k, std::size_t n) {
 void* realloc(void* p, std::size_t n) {
   g_allocations.fetch_add(1, std::memory_order_relaxed);
   return __libc_realloc(p, n);
+}
+// libtorch's CPU allocator asks for aligned blocks: count those too.
+int posix_memalign(void** p, std::size_t alignment, std::size_t n) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  *p = __libc_memalign(alignment, n);
+  return *p == nullptr ? ENOMEM : 0;
+}
+void* aligned_alloc(std::size_t alignment, std::size_t n) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return __libc_memalign(alignment, n);
+}
+void* memalign(std::size_t alignment, std::size_t n) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return __libc_memalign(alignment, n);
 }
 void free(void* p) { __libc_free(p); }
 }
@@ -282,6 +309,115 @@ void critic_step(benchmark::State& state) {
 BENCHMARK(critic_step)->Name("critic/step256")->UseRealTime()->Threads(1)->Threads(2)
     ->Unit(benchmark::kMicrosecond);
 
+// ---- libtorch ------------------------------------------------------------------------
+#if MIQD_BENCH_WITH_TORCH
+
+// One intra-op thread for libtorch and one thread for the BLAS it calls. OpenBLAS's
+// threads are set through its own entry point, looked up at run time: the program links
+// libblas.so.3, whichever library Debian's alternatives point it to.
+std::string set_torch_single_threaded() {
+  torch::set_num_threads(1);
+  using SetThreads = void (*)(int);
+  using CoreName = char* (*)();
+  auto set_threads = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"));
+  auto core_name = reinterpret_cast<CoreName>(dlsym(RTLD_DEFAULT, "openblas_get_corename"));
+  if (set_threads == nullptr) return "not OpenBLAS (libblas.so.3 is another BLAS)";
+  set_threads(1);
+  return std::string("OpenBLAS, ") + (core_name != nullptr ? core_name() : "?") + " kernels";
+}
+
+// Called by every libtorch case before its first tensor, so that nothing of libtorch runs
+// before the miqd cases (which come first) are done.
+const std::string& torch_blas() {
+  static const std::string blas = set_torch_single_threaded();
+  return blas;
+}
+// The same three networks through libtorch's C++ API, written as a libtorch user would:
+// torch::nn::Linear layers in a Sequential, default initialisation, torch::optim::Adam. Each
+// benchmark thread builds its own network, as the miqd cases do.
+torch::nn::Sequential torch_actor() {
+  return torch::nn::Sequential(torch::nn::Linear(17, 64), torch::nn::ReLU(),
+                               torch::nn::Linear(64, 64), torch::nn::ReLU(),
+                               torch::nn::Linear(64, 6), torch::nn::Tanh());
+}
+
+void torch_actor_forward(benchmark::State& state) {
+  torch_blas();
+  torch::manual_seed(static_cast<std::uint64_t>(state.thread_index()) + 1);
+  auto actor = torch_actor();
+  torch::NoGradGuard no_grad;
+  torch::Tensor obs = torch::rand({1, 17});
+  torch::Tensor action = actor->forward(obs);
+  AllocationMeter meter;
+  for (auto _ : state) {
+    action = actor->forward(obs);
+    // The data dependence between calls of the miqd case: the next observation reads
+    // this action.
+    obs.data_ptr<float>()[0] = action.data_ptr<float>()[0];
+  }
+  meter.report(state);
+  state.SetItemsProcessed(state.iterations());
+  set_flops(state, actor_flops);
+}
+BENCHMARK(torch_actor_forward)->Name("torch/actor/forward")->UseRealTime()->Threads(1)
+    ->Threads(2)->Unit(benchmark::kMicrosecond);
+
+void torch_actor_batch(benchmark::State& state) {
+  torch_blas();
+  constexpr std::int64_t batch = 256;
+  torch::manual_seed(static_cast<std::uint64_t>(state.thread_index()) + 1);
+  auto actor = torch_actor();
+  torch::NoGradGuard no_grad;
+  const torch::Tensor obs = torch::rand({batch, 17});
+  torch::Tensor actions = actor->forward(obs);
+  AllocationMeter meter;
+  for (auto _ : state) {
+    actions = actor->forward(obs);
+    benchmark::DoNotOptimize(actions.data_ptr<float>());
+    benchmark::ClobberMemory();
+  }
+  meter.report(state);
+  state.SetItemsProcessed(state.iterations() * batch);
+  set_flops(state, actor_flops * batch);
+}
+BENCHMARK(torch_actor_batch)->Name("torch/actor/batch256")->UseRealTime()->Threads(1)
+    ->Threads(2)->Unit(benchmark::kMicrosecond);
+
+// Forward, backward with the parameters' and the input's gradients (the miqd case computes
+// dx too: the actor step needs it), and one Adam step.
+void torch_critic_step(benchmark::State& state) {
+  torch_blas();
+  constexpr std::int64_t batch = 256;
+  torch::manual_seed(static_cast<std::uint64_t>(state.thread_index()) + 7);
+  torch::nn::Sequential critic(torch::nn::Linear(25, 256), torch::nn::ReLU(),
+                               torch::nn::Linear(256, 256), torch::nn::ReLU(),
+                               torch::nn::Linear(256, 1));
+  torch::optim::Adam adam(critic->parameters(), torch::optim::AdamOptions(1e-5));
+  const torch::Tensor x = torch::rand({batch, 25}).requires_grad_(true);
+  const torch::Tensor y = torch::rand({batch, 1});
+  auto step = [&] {
+    adam.zero_grad();
+    x.mutable_grad() = torch::Tensor();
+    torch::Tensor loss = torch::mse_loss(critic->forward(x), y);
+    loss.backward();
+    adam.step();
+  };
+  step();
+  AllocationMeter meter;
+  for (auto _ : state) {
+    step();
+    benchmark::DoNotOptimize(x.grad().data_ptr<float>());
+    benchmark::ClobberMemory();
+  }
+  meter.report(state);
+  state.SetItemsProcessed(state.iterations());
+  set_flops(state, 3.0 * 2.0 * batch * (25 * 256 + 256 * 256 + 256 * 1));
+}
+BENCHMARK(torch_critic_step)->Name("torch/critic/step256")->UseRealTime()->Threads(1)
+    ->Threads(2)->Unit(benchmark::kMicrosecond);
+
+#endif  // MIQD_BENCH_WITH_TORCH
+
 // ---- summary -------------------------------------------------------------------------
 
 // Shows the console table as usual and keeps each run's counters for the ratios.
@@ -316,7 +452,10 @@ class SummaryReporter : public benchmark::ConsoleReporter {
     std::printf("  %-22s %9s %9s %9s %9s %9s %9s %7s\n", "case", "1w", "2w", "1w/peak", "2w/peak",
                 "1w cpu", "cpu/peak", "2w/1w");
     for (const char* name : {"peak/fma", "peak/eigen_sgemm1024", "actor/forward",
-                             "actor/forward_ref", "actor/batch256", "critic/step256"}) {
+                             "actor/forward_ref", "actor/batch256", "critic/step256",
+                             "torch/actor/forward", "torch/actor/batch256",
+                             "torch/critic/step256"}) {
+      if (results_.count(std::string(name) + "/t1") == 0) continue;  // filtered out, or no libtorch
       const double g1 = get(std::string(name) + "/t1", "GFLOP/s");
       const double g2 = get(std::string(name) + "/t2", "GFLOP/s");
       const std::string t1 = std::string(name) + "/t1";
@@ -333,6 +472,51 @@ class SummaryReporter : public benchmark::ConsoleReporter {
     std::printf("  critic/step256: %.0f us per step (cpu %.0f us); %.2f allocations per step\n",
                 get("critic/step256/t1", "") * 1e-3, get("critic/step256/t1", "cpu") * 1e-3,
                 get("critic/step256/t1", "allocs/iter"));
+    print_against_torch(get, peak1);
+  }
+
+  /// Where this run has the libtorch cases: miqd's speedup on each shape (the same FLOPs,
+  /// so the ratio of the rates), on 1 worker and on 2, next to the targets.
+  template <class Get>
+  void print_against_torch(const Get& get, double peak1) const {
+    if (!has_torch_results()) return;
+    std::printf("\nmiqd against libtorch %s (same run, same shapes; speedup = libtorch time / "
+                "miqd time)\n", torch_version_.c_str());
+    std::printf("  libtorch: 1 intra-op thread, BLAS: %s\n", torch_blas_.c_str());
+    std::printf("  %-16s %11s %11s %9s %9s %9s  %s\n", "shape", "miqd", "libtorch", "speedup",
+                "2w speedup", "allocs", "target");
+    struct Shape {
+      const char* name;
+      const char* unit;
+      double scale;  // ns to the unit
+      const char* target;
+    };
+    for (const Shape& shape :
+         {Shape{"actor/forward", "ns", 1.0, ">= 40x, no allocation per call"},
+          Shape{"critic/step256", "us", 1e-3, ">= 1.5x, >= 50% of the FMA peak"},
+          Shape{"actor/batch256", "us", 1e-3, ">= 3x"}}) {
+      const std::string ours = std::string(shape.name) + "/t1";
+      const std::string theirs = std::string("torch/") + shape.name + "/t1";
+      const std::string ours2 = std::string(shape.name) + "/t2";
+      const std::string theirs2 = std::string("torch/") + shape.name + "/t2";
+      const double speedup = get(ours, "GFLOP/s") / get(theirs, "GFLOP/s");
+      const double speedup2 = get(ours2, "GFLOP/s") / get(theirs2, "GFLOP/s");
+      std::printf("  %-16s %8.1f %-2s %8.1f %-2s %8.1fx %9.1fx %4.1f/%-4.0f  %s", shape.name,
+                  get(ours, "") * shape.scale, shape.unit, get(theirs, "") * shape.scale,
+                  shape.unit, speedup, speedup2, get(ours, "allocs/iter"),
+                  get(theirs, "allocs/iter"), shape.target);
+      if (std::string(shape.name) == "critic/step256") {
+        std::printf(" (miqd at %.0f%% of the peak)", 100.0 * get(ours, "GFLOP/s") / peak1);
+      }
+      std::printf("\n");
+    }
+  }
+
+  bool has_torch_results() const { return results_.count("torch/critic/step256/t1") != 0; }
+
+  void set_torch_description(std::string version, std::string blas) {
+    torch_version_ = std::move(version);
+    torch_blas_ = std::move(blas);
   }
 
  private:
@@ -351,6 +535,7 @@ class SummaryReporter : public benchmark::ConsoleReporter {
     return 1.0;
   }
   std::map<std::string, Entry> results_;
+  std::string torch_version_, torch_blas_;
 };
 
 }  // namespace
@@ -360,6 +545,11 @@ int main(int argc, char** argv) {
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   SummaryReporter reporter;
   benchmark::RunSpecifiedBenchmarks(&reporter);
+#if MIQD_BENCH_WITH_TORCH
+  // After the runs, and only where libtorch ran: a filter without its cases leaves it
+  // untouched.
+  if (reporter.has_torch_results()) reporter.set_torch_description(TORCH_VERSION, torch_blas());
+#endif
   reporter.print_summary();
   benchmark::Shutdown();
   return 0;

@@ -9,6 +9,8 @@ packages=(
   libmujoco-dev      # MaMuJoCo tasks (miqd::mujoco)
   doctest-dev        # unit tests
   libbenchmark-dev   # microbenchmarks
+  libtorch-dev       # bench_nn_kernels' libtorch columns (benchmarks only, never the library)
+  libopenblas0-pthread # the BLAS libtorch calls there (Debian's reference BLAS otherwise)
   doxygen            # API documentation
   nlohmann-json3-dev # examples: config files
   libcli11-dev       # examples: miqd-run's command line
