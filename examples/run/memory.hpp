@@ -105,11 +105,11 @@ inline std::uint64_t archive_cells(const std::vector<std::size_t>& counts, bool 
   return cells;
 }
 
-/// Replay buffers of miqd-run's algorithms: one per policy-gradient emitter (QD-PG has a
-/// quality and a diversity one), none for MAP-Elites.
+/// Replay buffers of miqd-run's algorithms: one for every gradient algorithm (QD-PG's
+/// quality and diversity emitters share theirs: algorithm::ReplayBuffers), none for
+/// MAP-Elites.
 inline std::size_t replay_buffers_of(const std::string& algo) {
-  if (algo == "map-elites") return 0;
-  return algo == "qd-pg" ? 2 : 1;
+  return algo == "map-elites" ? 0 : 1;
 }
 
 /**

@@ -97,7 +97,7 @@ TEST_CASE("run memory: the inputs for a task are the sizes the algorithm really 
   CHECK(in.solution_size == algo.archive().solution_size());
   CHECK(in.descriptor_size == algo.archive().descriptor_size());
   CHECK(in.replay_buffers == 1);
-  CHECK(run::memory_inputs(env, "qd-pg", 25, false, 8, 16, 50, params.actor_hidden).replay_buffers == 2);
+  CHECK(run::memory_inputs(env, "qd-pg", 25, false, 8, 16, 50, params.actor_hidden).replay_buffers == 1);  // shared by both emitters
   CHECK(run::memory_inputs(env, "map-elites", 25, false, 8, 16, 50, params.actor_hidden).replay_buffers == 0);
   // The buffer layout of the algorithm with the most per-step data, DCG-ME: the descriptor
   // twice more than a plain transition.

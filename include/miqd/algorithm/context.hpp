@@ -7,6 +7,7 @@
 #include <cstddef>
 
 #include <miqd/algorithm/phase_times.hpp>
+#include <miqd/algorithm/replay_buffers.hpp>
 #include <miqd/env/rollout.hpp>
 #include <miqd/nn/team.hpp>
 #include <miqd/parallel/thread_pool.hpp>
@@ -33,6 +34,9 @@ struct Context {
   /// Where the emitters add the time of their phases (PhaseTimer); null when no one
   /// collects them (an emitter driven outside a QdLoop).
   PhaseTimes* phases = nullptr;
+  /// The loop's replay buffers, shared by the emitters that store the same transitions
+  /// (ReplayBuffers::acquire); null outside a QdLoop, where each emitter keeps its own.
+  ReplayBuffers* replay_buffers = nullptr;
 };
 
 }  // namespace miqd::algorithm

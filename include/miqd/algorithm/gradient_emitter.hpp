@@ -11,6 +11,7 @@
 #include <cstddef>
 #include <istream>
 #include <memory>
+#include <optional>
 #include <ostream>
 #include <span>
 #include <string>
@@ -21,6 +22,7 @@
 #include <miqd/algorithm/gradient/conditioning.hpp>
 #include <miqd/algorithm/gradient/target_values.hpp>
 #include <miqd/algorithm/phase_times.hpp>
+#include <miqd/algorithm/replay_buffers.hpp>
 #include <miqd/core/eigen.hpp>
 #include <miqd/core/error.hpp>
 #include <miqd/core/rng.hpp>
@@ -28,6 +30,7 @@
 #include <miqd/intrinsic/concepts.hpp>
 #include <miqd/intrinsic/none.hpp>
 #include <miqd/intrinsic/novelty.hpp>
+#include <miqd/io/record.hpp>
 #include <miqd/parallel/thread_pool.hpp>
 #include <miqd/rl/replay_buffer.hpp>
 #include <miqd/rl/td_step.hpp>
@@ -211,7 +214,13 @@ class GradientEmitter {
     const std::size_t f = env.feature_size();
     rl::ReplayBufferLayout layout = detail::buffer_layout(env, 0);
     conditioning_.setup(f, layout);
-    buffer_ = std::make_unique<rl::ReplayBuffer<float>>(layout, gp_.buffer_capacity);
+    // One buffer per layout in a loop: QD-PG's two emitters store the same transitions.
+    if constexpr (requires { ctx.replay_buffers; }) {
+      if (ctx.replay_buffers != nullptr) {
+        buffer_ = ctx.replay_buffers->acquire(layout, gp_.buffer_capacity);
+      }
+    }
+    if (!buffer_) buffer_ = ReplayBufferShare(layout, gp_.buffer_capacity);
     rl::TwinCriticParams critic = gp_.critic;
     critic.conditioning_size = conditioning_.conditioning_size(f);
     critic_ = std::make_unique<rl::TwinCritic<float>>(layout.state_size, layout.action_size, critic, rng);
@@ -360,7 +369,7 @@ class GradientEmitter {
       auto children = out.middleCols(static_cast<Eigen::Index>(first), static_cast<Eigen::Index>(n_pg));
       if (trainable()) {
         const Rng pg_rng = rng.split(0);
-        pg_->apply_batch(pg_rng, parents, children, *critic_, *buffer_, ctx.pool, offspring_targets_);
+        pg_->apply_batch(pg_rng, parents, children, *critic_, buffer_.buffer(), ctx.pool, offspring_targets_);
       } else {
         children = parents;
       }
@@ -387,7 +396,9 @@ class GradientEmitter {
     for (std::size_t j = 0; j < results.size(); ++j) {
       const auto& r = results[j];
       if (!r.valid || r.transitions.steps == 0) continue;
-      const MatrixX<float>* step = conditioning_.record(j, r, *buffer_);
+      // A reader of a shared buffer records nothing of its own (its conditioning stores no
+      // descriptors, see ReplayBuffers); the writer adds the episode once.
+      const MatrixX<float>* step = buffer_.writes() ? conditioning_.record(j, r, buffer_.buffer()) : nullptr;
       if constexpr (requires { intrinsic_->add(*step); }) {
         if (step != nullptr) {
           intrinsic_->add(*step);
@@ -401,8 +412,12 @@ class GradientEmitter {
     if constexpr (requires { conditioning_.clear(); }) conditioning_.clear();
   }
 
-  /// The replay buffer (after setup()).
-  [[nodiscard]] const rl::ReplayBuffer<float>& buffer() const { require_setup(); return *buffer_; }
+  /// The replay buffer (after setup()); shared with the loop's other emitters that store
+  /// the same transitions.
+  [[nodiscard]] const rl::ReplayBuffer<float>& buffer() const { require_setup(); return buffer_.buffer(); }
+  /// Whether this emitter adds the episodes to its buffer and checkpoints it (false: it
+  /// reads a buffer another emitter of the loop writes).
+  [[nodiscard]] bool writes_buffer() const { require_setup(); return buffer_.writes(); }
   /// The twin critic (after setup()).
   [[nodiscard]] const rl::TwinCritic<float>& critic() const { require_setup(); return *critic_; }
   /// The intrinsic reward (after setup()).
@@ -419,7 +434,11 @@ class GradientEmitter {
   /// Writes buffer, critic, the Target values part's actor and the intrinsic reward's state.
   void save(std::ostream& os) const {
     require_setup();
-    buffer_->save(os);
+    if (buffer_.writes()) {
+      buffer_.buffer().save(os);
+    } else {
+      io::RecordWriter("algorithm.shared_replay_buffer", 1).write(os);  // saved by its writer
+    }
     critic_->save(os);
     if constexpr (requires { targets_.save(os); }) targets_.save(os);
     if constexpr (requires { intrinsic_->save(os); }) intrinsic_->save(os);
@@ -428,14 +447,19 @@ class GradientEmitter {
   /// Restores what save() wrote. @throws miqd::FormatError on a truncated or foreign stream.
   void load(std::istream& is) {
     require_setup();
-    auto buffer = rl::ReplayBuffer<float>::load(is);
-    if (!(buffer.layout() == buffer_->layout())) {
-      throw FormatError("GradientEmitter::load: the saved replay buffer has another layout");
+    std::optional<rl::ReplayBuffer<float>> buffer;
+    if (buffer_.writes()) {
+      buffer = rl::ReplayBuffer<float>::load(is);
+      if (!(buffer->layout() == buffer_.buffer().layout())) {
+        throw FormatError("GradientEmitter::load: the saved replay buffer has another layout");
+      }
+    } else {
+      skip_shared_buffer(is);
     }
     critic_->load(is);
     if constexpr (requires { targets_.load(is); }) targets_.load(is);
     if constexpr (requires { intrinsic_->load(is); }) intrinsic_->load(is);
-    *buffer_ = std::move(buffer);
+    if (buffer) buffer_.buffer() = std::move(*buffer);
   }
 
  private:
@@ -445,7 +469,7 @@ class GradientEmitter {
   double draw_batch(rl::Batch<float>& batch, Rng& rng, bool train_now, PhaseTimes* times = nullptr) {
     {
       PhaseTimer t(times, Phase::sampling);
-      buffer_->sample(batch, gp_.batch_size, rng);
+      buffer_.buffer().sample(batch, gp_.batch_size, rng);
     }
     if constexpr (detail::SplitTrainableReward<Intrinsic>) {
       PhaseTimer t(times, Phase::intrinsic);
@@ -476,8 +500,21 @@ class GradientEmitter {
     rl::td_targets(*critic_, batch, d_, rewards_, targets_, rng, next_, y, pool);
   }
 
+  // A reader's section holds the marker its save() writes, or, in a checkpoint written
+  // before buffers were shared, a copy of the buffer, which its writer restores: skipped.
+  static void skip_shared_buffer(std::istream& is) {
+    const auto start = is.tellg();
+    try {
+      (void)io::read_record(is, "algorithm.shared_replay_buffer", 1);
+    } catch (const FormatError&) {
+      is.clear();
+      is.seekg(start);
+      (void)rl::ReplayBuffer<float>::load(is);
+    }
+  }
+
   bool trainable() const {
-    return buffer_->size() >= gp_.batch_size && buffer_->size() >= gp_.policy_gradient.batch_size;
+    return buffer_.buffer().size() >= gp_.batch_size && buffer_.buffer().size() >= gp_.policy_gradient.batch_size;
   }
   void require_setup() const {
     if (!buffer_) throw Error("GradientEmitter: used before setup() (it is called by QdLoop's constructor)");
@@ -487,7 +524,7 @@ class GradientEmitter {
   Cond conditioning_;
   Targets targets_;
   intrinsic_params_type intrinsic_params_;
-  std::unique_ptr<rl::ReplayBuffer<float>> buffer_;
+  ReplayBufferShare buffer_;
   std::unique_ptr<rl::TwinCritic<float>> critic_;
   std::unique_ptr<Intrinsic> intrinsic_;
   std::unique_ptr<variation::PolicyGradient<float>> pg_;

@@ -497,7 +497,7 @@ class QdLoop {
   }
 
   context_type context() {
-    return context_type{archive_, layout_, env_, pool_, params_.rollout, iteration_, &phases_};
+    return context_type{archive_, layout_, env_, pool_, params_.rollout, iteration_, &phases_, &replay_buffers_};
   }
 
   bool needs_transitions() const {
@@ -624,6 +624,7 @@ class QdLoop {
   EvaluationRequest request_;    // the batch last asked
   bool pending_ = false;         // asked and not told
   PhaseTimes phases_;            // the times of the iteration being run (IterationStats::phases)
+  ReplayBuffers replay_buffers_; // shared by the emitters that store the same transitions
 };
 
 }  // namespace miqd::algorithm
