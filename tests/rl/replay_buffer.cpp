@@ -169,6 +169,33 @@ TEST_CASE("ReplayBuffer: equal seeds sample equal batches") {
   CHECK(x.states == y.states);
 }
 
+TEST_CASE("ReplayBuffer: sampling some fields picks the same slots and copies only those") {
+  ReplayBuffer<> b(kLayout, 100);
+  add(b, make_episode(1, 50, true));
+  miqd::Rng r1(7), r2(7);
+  Batch<> all, some;
+  b.sample(all, 16, r1);
+  some.resize(kLayout, 16);
+  for (auto* m : {&some.states, &some.observations, &some.actions, &some.rewards, &some.next_states,
+                  &some.next_observations, &some.dones, &some.features, &some.fragment_descriptors}) {
+    m->setConstant(-7.0f);
+  }
+  b.sample(some, 16, r2, miqd::rl::Fields::states | miqd::rl::Fields::observations);
+  CHECK(some.slots == all.slots);
+  CHECK(some.states == all.states);
+  CHECK(some.observations == all.observations);
+  for (const auto* m : {&some.actions, &some.rewards, &some.next_states, &some.next_observations, &some.dones,
+                        &some.features, &some.fragment_descriptors}) {
+    CHECK((m->array() == -7.0f).all());
+  }
+  // Fields::all is the plain sample.
+  Batch<> every;
+  miqd::Rng r3(7);
+  b.sample(every, 16, r3, miqd::rl::Fields::all);
+  CHECK(every.next_states == all.next_states);
+  CHECK(every.fragment_descriptors == all.fragment_descriptors);
+}
+
 TEST_CASE("ReplayBuffer: shape errors name the argument") {
   ReplayBuffer<> b(kLayout, 10);
   Episode e = make_episode(1, 3, false);

@@ -54,6 +54,33 @@ struct ReplayBufferLayout {
 };
 
 /**
+ * @brief A set of a transition's fields, for ReplayBuffer::sample to copy only those a
+ * step reads (the PG step reads s and o, not the rest of a transition: on humanoid-9x8
+ * 779 of 1581 floats per column). Combine with `|`.
+ */
+enum class Fields : std::uint32_t {
+  states = 1u << 0,                ///< s
+  observations = 1u << 1,          ///< o
+  actions = 1u << 2,               ///< u
+  rewards = 1u << 3,               ///< r
+  next_states = 1u << 4,           ///< s'
+  next_observations = 1u << 5,     ///< o'
+  dones = 1u << 6,                 ///< terminal flags
+  features = 1u << 7,              ///< phi(s_t)
+  fragment_descriptors = 1u << 8,  ///< fd_t
+  episode_descriptors = 1u << 9,   ///< episode descriptors
+  all = (1u << 10) - 1,            ///< every field
+};
+/// The union of two sets of fields.
+constexpr Fields operator|(Fields a, Fields b) noexcept {
+  return static_cast<Fields>(static_cast<std::uint32_t>(a) | static_cast<std::uint32_t>(b));
+}
+/// Whether `set` holds field number `index` (ReplayBuffer's storage order).
+constexpr bool holds_field(Fields set, std::size_t index) noexcept {
+  return (static_cast<std::uint32_t>(set) >> index) & 1u;
+}
+
+/**
  * @brief A sampled mini-batch: one transition per column, `features x batch` matrices.
  *
  * Allocated once (by ReplayBuffer::sample on first use, or by resize()) and then reused, so
@@ -323,13 +350,22 @@ class ReplayBuffer {
    * @param rng the stream that picks the slots; the only source of randomness.
    * @throws ConfigError when the buffer is empty.
    */
-  void sample(Batch<T>& out, std::size_t n, Rng& rng) const {
+  void sample(Batch<T>& out, std::size_t n, Rng& rng) const { sample(out, n, rng, Fields::all); }
+
+  /**
+   * @brief Samples as sample(out, n, rng) does (the same slots for the same stream), and
+   * copies only the given fields; the others of `out` keep whatever they held.
+   * @param out the batch to fill. @param n number of transitions. @param rng picks the slots.
+   * @param fields the fields copied.
+   * @throws ConfigError when the buffer is empty.
+   */
+  void sample(Batch<T>& out, std::size_t n, Rng& rng, Fields fields) const {
     if (size_ == 0) throw ConfigError("ReplayBuffer::sample: the buffer is empty");
     out.resize(layout_, n);
     for (std::size_t j = 0; j < n; ++j) {
       out.slots[j] = static_cast<std::size_t>(rng.uniform_int(size_));
     }
-    fill(out);
+    fill(out, fields);
   }
 
   /**
@@ -448,6 +484,8 @@ class ReplayBuffer {
     kState, kObs, kAction, kReward, kNextState, kNextObs, kDone, kFeature, kFragment,
     kEpisode, kFields
   };
+  static_assert(static_cast<std::uint32_t>(Fields::all) == (1u << kFields) - 1,
+                "rl::Fields has one bit per stored field, in storage order");
   static constexpr std::uint64_t kVersion = 1;
 
   static std::array<std::uint64_t, 6> layout_array(const ReplayBufferLayout& l) {
@@ -469,14 +507,14 @@ class ReplayBuffer {
 
   auto view(Field f) const { return storage_[f].leftCols(static_cast<Eigen::Index>(size_)); }
 
-  void fill(Batch<T>& out) const {
+  void fill(Batch<T>& out, Fields fields = Fields::all) const {
     std::array<MatrixX<T>*, kFields> dst{&out.states,       &out.observations,
                                          &out.actions,      &out.rewards,
                                          &out.next_states,  &out.next_observations,
                                          &out.dones,        &out.features,
                                          &out.fragment_descriptors, &out.episode_descriptors};
     for (std::size_t f = 0; f < kFields; ++f) {
-      if (rows_[f] == 0) continue;
+      if (rows_[f] == 0 || !holds_field(fields, f)) continue;
       for (std::size_t j = 0; j < out.slots.size(); ++j) {
         dst[f]->col(static_cast<Eigen::Index>(j)) =
             storage_[f].col(static_cast<Eigen::Index>(out.slots[j]));

@@ -319,7 +319,8 @@ class PolicyGradient {
     }
     std::span<T> theta(ws.params.data(), parent.size());
     for (std::size_t k = 0; k < params_.steps; ++k) {
-      buffer.sample(ws.batch, params_.batch_size, rng);
+      // The step reads s (the critic's input) and o (the actors'): only those are copied.
+      buffer.sample(ws.batch, params_.batch_size, rng, rl::Fields::states | rl::Fields::observations);
       rl::detail::team_actor_step(ws.actor, *ws.qgrad, ws.batch, ws.conditioning, theta, ws.adam,
                                   ws.step, shape_->action_size());
     }
