@@ -99,6 +99,13 @@ class ParamsReader {
     else throw UsageError(what + " must be \"archive_elite\" or \"uniform_box\", got " + v.dump());
   }
 
+  static void read(const nlohmann::json& v, const std::string& what, miqd::algorithm::CemParents& x) {
+    const std::string s = v.is_string() ? v.get<std::string>() : std::string();
+    if (s == "batch") x = miqd::algorithm::CemParents::batch;
+    else if (s == "own_samples") x = miqd::algorithm::CemParents::own_samples;
+    else throw UsageError(what + " must be \"batch\" or \"own_samples\", got " + v.dump());
+  }
+
   const nlohmann::json& j_;
   std::string where_;
   std::vector<std::string> accepted_;
@@ -112,6 +119,8 @@ class ParamsWriter {
   void operator()(const char* key, const T& field) {
     if constexpr (std::is_same_v<T, miqd::algorithm::TargetDescriptor>) {
       j_[key] = field == miqd::algorithm::TargetDescriptor::archive_elite ? "archive_elite" : "uniform_box";
+    } else if constexpr (std::is_same_v<T, miqd::algorithm::CemParents>) {
+      j_[key] = field == miqd::algorithm::CemParents::batch ? "batch" : "own_samples";
     } else if constexpr (std::is_same_v<T, miqd::intrinsic::DescriptorSource>) {
       j_[key] = field == miqd::intrinsic::DescriptorSource::feature    ? "feature"
                 : field == miqd::intrinsic::DescriptorSource::fragment ? "fragment"
@@ -222,6 +231,7 @@ void fields_cem(V& v, P& p) {
   v("noise_initial", p.cem.noise_initial);
   v("noise_final", p.cem.noise_final);
   v("noise_decay", p.cem.noise_decay);
+  v("parents", p.parents);
 }
 template <class V, class P>
 void fields_ga(V& v, P& p) {

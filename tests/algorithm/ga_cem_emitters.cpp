@@ -181,3 +181,39 @@ TEST_CASE("CemEmitter: starts at the best elite, refits to the best half of the 
     CHECK(cem.distribution()->variance()[i] == doctest::Approx(var).epsilon(1e-12).scale(0));
   }
 }
+
+TEST_CASE("CemEmitter: with CemParents::own_samples only the columns it sampled refit it") {
+  KnownElites known(2, 16);
+  auto ctx = known.context();
+  const std::size_t size = known.layout.num_parameters();
+  miqd::algorithm::CemEmitter cem({.share = 0.5, .parents = miqd::algorithm::CemParents::own_samples});
+  miqd::Rng rng(36);
+  MatrixX<float> batch(static_cast<Eigen::Index>(size), 6);
+  cem.emit(ctx, rng, batch, 2, 3);  // its samples: columns 2, 3 and 4
+  // The other columns carry the highest fitness values: a CEM fed the whole batch would
+  // keep them (columns 0, 1 and 5), this one must not see them.
+  const double fitness[6] = {100, 90, 3, 7, 5, 80};
+  std::vector<miqd::env::EpisodeResult> results(6);
+  miqd::Rng fill(37);
+  for (Eigen::Index j = 0; j < 6; ++j) {
+    for (Eigen::Index k = 0; k < batch.rows(); ++k) batch(k, j) = static_cast<float>(fill.uniform(-1, 1));
+    results[static_cast<std::size_t>(j)].fitness = fitness[j];
+    results[static_cast<std::size_t>(j)].valid = true;
+  }
+  cem.observe(ctx, batch, results);
+  REQUIRE(cem.distribution()->generation() == 1);
+  // Three parents, mu = 1 kept: column 3 (fitness 7), weight 1; the variance is the floor.
+  const double noise = miqd::variation::TeamCemParams{}.noise_initial;
+  for (Eigen::Index k = 0; k < batch.rows(); ++k) {
+    const auto i = static_cast<std::size_t>(k);
+    CHECK(cem.distribution()->mean()[i] == batch(k, 3));
+    CHECK(cem.distribution()->variance()[i] == doctest::Approx(noise).epsilon(1e-12).scale(0));
+  }
+  // The same batch told to the default emitter refits to columns 0, 1 and 5 instead.
+  miqd::algorithm::CemEmitter whole({.share = 0.5});
+  miqd::Rng rng2(36);
+  MatrixX<float> scratch(static_cast<Eigen::Index>(size), 6);
+  whole.emit(ctx, rng2, scratch, 2, 3);
+  whole.observe(ctx, batch, results);
+  CHECK(whole.distribution()->mean()[0] != cem.distribution()->mean()[0]);
+}

@@ -246,11 +246,15 @@ config)
     expect_refusal "params unknown key" 2 "params.pg.matd3: unknown key 'bogus'" -- \
       --config "$work/pkey.json" --out "$work/c"
     # ... and the ones given reach the run (the archive's actors) and its config.json.
-    printf '{"params": {"loop": {"actor_hidden": [8]}, "miqd": {"mi_weight": 0.5, "critic_steps": 5}}}\n' \
+    printf '{"params": {"cem": {"parents": "everyone"}}}\n' >"$work/penum.json"
+    expect_refusal "params wrong choice" 2 'params.cem.parents must be "batch" or "own_samples"' -- \
+      --config "$work/penum.json" --out "$work/c"
+    printf '{"params": {"loop": {"actor_hidden": [8]}, "miqd": {"mi_weight": 0.5, "critic_steps": 5}, "cem": {"parents": "own_samples"}}}\n' \
       >"$work/p.json"
     "$run" --config "$work/p.json" "${common[@]}" --algo miqd --iterations 2 --out "$work/p" >/dev/null 2>&1 ||
       fail "a run with params failed"
     grep -q '"mi_weight": 0.5' "$work/p/config.json" || fail "config.json lacks the params given: $(cat "$work/p/config.json")"
+    grep -q '"parents": "own_samples"' "$work/p/config.json" || fail "config.json lacks cem.parents: $(cat "$work/p/config.json")"
     grep -q '"sizes": \[[0-9]*, 8, [0-9]*\]' "$work/p/archive/archive.json" ||
       fail "the actors do not have the hidden size given: $(cat "$work/p/archive/archive.json")"
     "$run" --config "$work/p/config.json" --out "$work/p" --resume --iterations 3 >/dev/null 2>&1 ||

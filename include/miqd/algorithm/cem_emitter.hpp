@@ -4,6 +4,7 @@
  */
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <istream>
@@ -23,9 +24,21 @@
 namespace miqd::algorithm {
 
 /// @brief Hyper-parameters of algorithm::CemEmitter.
+/**
+ * @brief Which evaluated teams refit the team CEM (its "parents"). The paper feeds it "the
+ * teams of agents generated during the iterative process"; it does not say whether those
+ * are all the iteration's offspring or the CEM's own samples only, as in a plain CEM.
+ */
+enum class CemParents {
+  batch,        ///< every valid team of the iteration's batch: genetic, policy-gradient and CEM (default)
+  own_samples,  ///< the CEM's own samples only (a plain cross-entropy method)
+};
+
+/// @brief Hyper-parameters of algorithm::CemEmitter.
 struct CemEmitterParams {
   double share = 0.25;                    ///< fraction of each batch sampled from the distribution (apportioned by the loop)
   variation::TeamCemParams cem{};         ///< variances, top-half selection, noise schedule (eq. 14)
+  CemParents parents = CemParents::batch; ///< the teams the distribution is refitted to
 };
 
 /**
@@ -79,10 +92,13 @@ class CemEmitter {
     if (!cem_) start_from_best(ctx.archive);
     const std::size_t size = cem_->dim();
     cem_->ask(rng, std::span<float>(out.col(static_cast<Eigen::Index>(first)).data(), count * size));
+    first_ = first;
+    count_ = count;
   }
 
   /**
-   * @brief Refits the distribution to the best half of the batch's valid teams.
+   * @brief Refits the distribution to the best half of the valid teams among its parents:
+   * the whole batch, or the columns this emitter sampled (CemEmitterParams::parents).
    * @param ctx the loop context (its phase times).
    * @param batch the evaluated teams, one per column.
    * @param results their results (invalid ones are skipped).
@@ -94,7 +110,10 @@ class CemEmitter {
     std::vector<float> teams;
     std::vector<double> fitness;
     const auto size = static_cast<std::size_t>(batch.rows());
-    for (std::size_t j = 0; j < results.size(); ++j) {
+    const bool own = p_.parents == CemParents::own_samples;
+    const std::size_t begin = own ? first_ : 0;
+    const std::size_t end = own ? std::min(first_ + count_, results.size()) : results.size();
+    for (std::size_t j = begin; j < end; ++j) {
       if (!results[j].valid) continue;
       const float* col = batch.col(static_cast<Eigen::Index>(j)).data();
       teams.insert(teams.end(), col, col + size);
@@ -145,6 +164,7 @@ class CemEmitter {
 
   CemEmitterParams p_;
   std::unique_ptr<variation::TeamCem> cem_;
+  std::size_t first_ = 0, count_ = 0;  // the columns of the last emit (CemParents::own_samples)
 };
 
 }  // namespace miqd::algorithm
