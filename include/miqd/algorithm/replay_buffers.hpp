@@ -37,7 +37,8 @@ class ReplayBufferShare {
   [[nodiscard]] rl::ReplayBuffer<float>& buffer() const noexcept { return entry_->buffer; }
   /// Whether this holder adds the episodes and checkpoints the buffer.
   [[nodiscard]] bool writes() const noexcept { return entry_->writer == ticket_; }
-  /// How many emitters hold this buffer.
+  /// The references to this buffer: its holders, and the ReplayBuffers that handed it out
+  /// (one more) while that registry lives.
   [[nodiscard]] long holders() const noexcept { return entry_.use_count(); }
 
  private:
