@@ -56,6 +56,24 @@ foreach(family IN LISTS miqd_test_families)
   add_test(NAME ${family} COMMAND test_${family} ${miqd_test_args})
 endforeach()
 
+# The network tests again, built for this machine's full instruction set (MIQD_NATIVE, as
+# the examples and benchmarks are): where that is AVX-512, the batch passes go through the
+# packed matrix-product kernel (include/miqd/nn/detail/gemm_kernel.hpp), which the baseline
+# build above never compiles. Its gradients then meet the same finite differences.
+if(MIQD_NATIVE)
+  file(GLOB miqd_nn_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/nn/*.cpp)
+  # The optimisers' tests multiply no matrices, and GCC 12's -Warray-bounds misfires in
+  # avx512fintrin.h on their 3-element vectors of doubles.
+  list(FILTER miqd_nn_sources EXCLUDE REGEX "/optim[.]cpp$")
+  add_executable(test_nn_native ${miqd_nn_sources})
+  target_link_libraries(test_nn_native PRIVATE miqd_test_main miqd_native_flags)
+  # GCC 12 reports -Wuninitialized inside avx512fintrin.h (_mm512_undefined_epi32, reached
+  # from Eigen's vectorised sine in the fitting test): a false positive in the compiler's
+  # own header, as for -Wmaybe-uninitialized in miqd_native_flags.
+  target_compile_options(test_nn_native PRIVATE $<$<CXX_COMPILER_ID:GNU>:-Wno-uninitialized>)
+  add_test(NAME nn_native COMMAND test_nn_native ${miqd_test_args})
+endif()
+
 # ThreadSanitizer (MIQD_SANITIZE_THREAD): the tests that run work on several threads (the
 # pool, the evaluator, the PG operator, every algorithm alias on 1 and 2 threads), in one
 # runner so that the rest of their families is not built twice; scripts/test.sh picks the

@@ -10,14 +10,24 @@
  * site sees) and calls Eigen's own blocked kernel with them, so the result is Eigen's
  * arithmetic without the allocations. The kernel is reached through Eigen's internal
  * interface, which is stable across the 3.4 series; other versions use plain products.
+ *
+ * Where the build targets AVX-512 (examples and benchmarks are built with -march=native),
+ * single-precision products with at least 32 output rows go to PackedGemm instead
+ * (gemm_kernel.hpp), about 1.2-1.4x Eigen's rate on the critics' 256-wide layers
+ * (`bench_gemm` measures both side by side). The two paths round differently, so a run's
+ * numbers depend on the instruction set the program was built for; within one build they
+ * depend on the shapes alone, never on threads.
  */
 #pragma once
 
 #include <algorithm>
 #include <cstddef>
 #include <memory>
+#include <type_traits>
 
 #include <Eigen/Core>
+
+#include <miqd/nn/detail/gemm_kernel.hpp>
 
 #if EIGEN_VERSION_AT_LEAST(3, 4, 0) && !EIGEN_VERSION_AT_LEAST(3, 4, 90)
 #define MIQD_NN_GEMM_PLAN 1
@@ -31,7 +41,15 @@ namespace miqd::nn::detail {
 /// is a row-major one over the same memory).
 enum class Op { plain, transposed };
 
-template <class T>
+/**
+ * Matrix products of one call site with buffers that persist between calls.
+ *
+ * @tparam T scalar type.
+ * @tparam UsePackedKernel whether single-precision products go to PackedGemm where it
+ *         applies (the default; `false` keeps Eigen's kernel everywhere, the reference that
+ *         `bench_gemm` and the tests compare against).
+ */
+template <class T, bool UsePackedKernel = true>
 class GemmPlan {
  public:
   GemmPlan() = default;
@@ -78,6 +96,18 @@ class GemmPlan {
     const Eigen::Index k = OpA == Op::plain ? a_cols : a_rows;
     const Eigen::Index n = OpB == Op::plain ? b_cols : b_rows;
     ConstMap ma(a, a_rows, a_cols), mb(b, b_rows, b_cols);
+#if MIQD_NN_GEMM_KERNEL
+    // Single precision on AVX-512, wide enough outputs: the packed kernel (gemm_kernel.hpp).
+    if constexpr (UsePackedKernel && std::is_same_v<T, float>) {
+      if (PackedGemm::applies(m, n, k) && c.derived().innerStride() == 1) {
+        constexpr auto ka = OpA == Op::plain ? KernelOp::plain : KernelOp::transposed;
+        constexpr auto kb = OpB == Op::plain ? KernelOp::plain : KernelOp::transposed;
+        packed_.template run<ka, kb>(a, a_rows, b, b_rows, c.derived().data(), c.derived().outerStride(),
+                                     static_cast<int>(m), static_cast<int>(n), static_cast<int>(k), accumulate);
+        return;
+      }
+    }
+#endif
 #if MIQD_NN_GEMM_PLAN
     // Eigen's product turns into a matrix-vector or coefficient-wise product below these
     // sizes; there it allocates nothing, so the plain expression is used.
@@ -118,6 +148,9 @@ class GemmPlan {
                                                         Eigen::Dynamic, Eigen::Dynamic>;
   std::unique_ptr<Blocking> blocking_;
   Eigen::Index m_ = 0, n_ = 0, k_ = 0;
+#endif
+#if MIQD_NN_GEMM_KERNEL
+  PackedGemm packed_;
 #endif
 };
 
