@@ -33,6 +33,7 @@
 #include <type_traits>
 #include <vector>
 
+#include <miqd/io/byte_stream.hpp>
 #include <miqd/io/checkpoint.hpp>
 
 #include <unistd.h>
@@ -156,8 +157,7 @@ Loaded load_checkpoint(Algo& algo, const Config& cfg, const fs::path& out, const
   Loaded loaded;
   auto history = latest.checkpoint.reader("metrics");
   loaded.rows = run::get_rows(history);
-  const auto& loop_bytes = latest.checkpoint.get("loop");
-  std::istringstream state(std::string(loop_bytes.begin(), loop_bytes.end()));
+  miqd::io::ByteInput state(latest.checkpoint.get("loop"));  // read in place: no copy of the buffers
   algo.load(state);
   loaded.origins.read(latest.checkpoint, algo.archive());
   return loaded;
@@ -198,10 +198,9 @@ int drive(Algo& algo, const Config& cfg, const std::vector<int>& /*picture_bins*
     miqd::io::BinaryWriter history;
     run::put_rows(history, rows);
     ck.set("metrics", history.take());
-    std::ostringstream state;
+    miqd::io::ByteOutput state;  // the section's bytes themselves: no string copies
     algo.save(state);
-    const std::string s = state.str();
-    ck.set("loop", std::vector<std::uint8_t>(s.begin(), s.end()));
+    ck.set("loop", state.take());
     ck.set(run::EliteOrigins::kSection, origins.bytes());
     miqd::io::write_checkpoint(checkpoint_path, ck);
     run::write_archive_folder(out / "archive", algo.archive(), algo.layout(),

@@ -258,6 +258,49 @@ TEST_CASE("checkpoint: atomic replace keeps the previous file, failures overwrit
   fs::remove_all(dir);
 }
 
+TEST_CASE("checkpoint: the file written piece by piece holds encode_checkpoint's bytes; the check reads it in chunks") {
+  const fs::path dir = scratch("checkpoint_pieces");
+  const fs::path path = dir / "checkpoint.bin";
+  // A section of 3 MiB + 5 bytes spans four of the validation's 1 MiB chunks.
+  miqd::io::Checkpoint ck = sample(9);
+  std::vector<std::uint8_t> large((std::size_t{3} << 20) + 5);
+  for (std::size_t i = 0; i < large.size(); ++i) large[i] = static_cast<std::uint8_t>(i * 2654435761u >> 13);
+  ck.set("replay", large);
+  miqd::io::write_checkpoint(path, ck);
+  const std::vector<std::uint8_t> bytes = miqd::io::read_file(path);
+  CHECK(bytes == miqd::io::encode_checkpoint(ck));
+  CHECK(miqd::io::read_checkpoint(path) == ck);
+  CHECK(miqd::io::is_valid_checkpoint_file(path));
+
+  // Each damage that decode_checkpoint() refuses, the chunked check refuses too.
+  const fs::path damaged = dir / "damaged.bin";
+  auto refused = [&](std::vector<std::uint8_t> b) {
+    miqd::io::write_file_atomic(damaged, b);
+    CHECK_THROWS_AS(miqd::io::read_checkpoint(damaged), miqd::FormatError);
+    return !miqd::io::is_valid_checkpoint_file(damaged);
+  };
+  const std::size_t replay_start = bytes.size() - 4 - large.size();  // the large section is last
+  for (const std::size_t at : {replay_start, replay_start + (std::size_t{1} << 20), replay_start + (std::size_t{2} << 20) + 7,
+                               bytes.size() - 5, bytes.size() - 1}) {
+    CAPTURE(at);
+    auto b = bytes;
+    b[at] ^= 0x10;  // a flipped bit in the last chunk, at a chunk's start, or in the CRC
+    CHECK(refused(b));
+  }
+  auto cut = bytes;
+  cut.resize(bytes.size() - (std::size_t{1} << 20));
+  CHECK(refused(cut));
+  auto longer = bytes;
+  longer.push_back(0);
+  CHECK(refused(longer));
+  auto bad_table = bytes;
+  bad_table[20] ^= 0x01;
+  CHECK(refused(bad_table));
+  CHECK_FALSE(miqd::io::is_valid_checkpoint_file(dir / "missing.bin"));
+  CHECK_FALSE(miqd::io::is_valid_checkpoint_file(dir));
+  fs::remove_all(dir);
+}
+
 TEST_CASE("checkpoint: a write after a fallback to .prev keeps the good .prev, not the damaged file") {
   const fs::path dir = two_checkpoints("checkpoint_rotation");
   const fs::path path = dir / "checkpoint.bin";

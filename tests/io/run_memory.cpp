@@ -39,16 +39,17 @@ std::uint64_t part(const run::MemoryEstimate& e, const std::string& what) {
 TEST_CASE("run memory: each part is its sizes multiplied out") {
   auto in = pga_me_halfcheetah();
   const auto e = run::estimate_memory(in);
-  // Per cell: fitness 8, descriptor and its copy 2 x 2 x 4, solution 400, mask and indices 25.
-  CHECK(part(e, "archive") == 1024u * (8 + 16 + 400 + 25));
-  CHECK(part(e, "replay buffers") == 2ull * 1'000'000 * 50 * 4);
+  // Per cell: fitness 8, descriptor and its copy 2 x 2 x 4, solution 400, mask and indices 25;
+  // the archive and the buffers twice: a checkpoint being written holds a copy of both.
+  CHECK(part(e, "archive") == 2 * 1024u * (8 + 16 + 400 + 25));
+  CHECK(part(e, "replay buffers") == 2 * 2ull * 1'000'000 * 50 * 4);
   CHECK(part(e, "teams in flight") == 64u * 100 * 4 * 2);  // the larger of batch and init-teams
   CHECK(part(e, "episode transitions") == 64ull * 250 * 50 * 4);
   CHECK(e.total() == part(e, "archive") + part(e, "replay buffers") + part(e, "teams in flight") +
                          part(e, "episode transitions"));
 
   in.cvt = true;  // centroids, twice
-  CHECK(part(run::estimate_memory(in), "archive") == 1024u * (8 + 16 + 400 + 25) + 1024u * 2 * 8);
+  CHECK(part(run::estimate_memory(in), "archive") == 2 * (1024u * (8 + 16 + 400 + 25) + 1024u * 2 * 8));
   in.replay_buffers = 0;  // MAP-Elites trains no critic
   CHECK(part(run::estimate_memory(in), "replay buffers") == 0);
 }
@@ -61,7 +62,7 @@ TEST_CASE("run memory: a run larger than MemAvailable is refused, naming the lar
   CHECK(why.find("make --archive smaller") != std::string::npos);
   CHECK(why.find("4294967296 bytes (4.0 GiB) available (MemAvailable)") != std::string::npos);
   CHECK(why.find("archive (--archive) " + std::to_string(part(e, "archive")) + " bytes") != std::string::npos);
-  CHECK(why.find("replay buffers (--algo) 400000000 bytes") != std::string::npos);
+  CHECK(why.find("replay buffers (--algo) 800000000 bytes") != std::string::npos);
 
   CHECK(run::archive_cells({60000, 60000}, false) == in.cells);
   CHECK(run::archive_cells({4096}, true) == 4096);

@@ -33,8 +33,10 @@
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
+#include <fstream>
 #include <span>
 #include <string>
+#include <system_error>
 #include <string_view>
 #include <utility>
 #include <vector>
@@ -136,6 +138,17 @@ inline constexpr std::uint32_t section_version = 1;
 /// Bytes of a framed record with this name and payload size (magic, name length, name,
 /// version, payload length, payload, CRC-32).
 inline std::uint64_t record_size(std::size_t name, std::uint64_t payload) { return 8 + 2 + name + 4 + 8 + payload + 4; }
+
+/// The framed section table that opens a checkpoint file.
+inline std::vector<std::uint8_t> checkpoint_table(const Checkpoint& checkpoint) {
+  RecordWriter table("checkpoint", checkpoint_version);
+  table.put<std::uint32_t>(static_cast<std::uint32_t>(checkpoint.sections().size()));
+  for (const auto& s : checkpoint.sections()) {
+    table.put_string(s.name);
+    table.put<std::uint64_t>(s.payload.size());
+  }
+  return table.framed();
+}
 }  // namespace detail
 
 /**
@@ -144,14 +157,11 @@ inline std::uint64_t record_size(std::size_t name, std::uint64_t payload) { retu
  * @return the complete file content.
  */
 inline std::vector<std::uint8_t> encode_checkpoint(const Checkpoint& checkpoint) {
-  RecordWriter table("checkpoint", checkpoint_version);
-  table.put<std::uint32_t>(static_cast<std::uint32_t>(checkpoint.sections().size()));
-  for (const auto& s : checkpoint.sections()) {
-    table.put_string(s.name);
-    table.put<std::uint64_t>(s.payload.size());
-  }
-  std::vector<std::uint8_t> out = table.framed();
-  // Each section framed straight from its payload: no copy through a RecordWriter.
+  std::vector<std::uint8_t> out = detail::checkpoint_table(checkpoint);
+  // One allocation for the whole file, then each section framed straight from its payload.
+  std::uint64_t total = out.size();
+  for (const auto& s : checkpoint.sections()) total += detail::record_size(s.name.size(), s.payload.size());
+  out.reserve(static_cast<std::size_t>(total));
   for (const auto& s : checkpoint.sections()) detail::append_record(out, s.name, detail::section_version, s.payload);
   return out;
 }
@@ -159,17 +169,20 @@ inline std::vector<std::uint8_t> encode_checkpoint(const Checkpoint& checkpoint)
 namespace detail {
 /// decode_checkpoint()'s checks; the sections go to `out` when it is not null (a caller that
 /// only verifies a file does not copy its payloads).
-inline void decode_checkpoint_into(std::span<const std::uint8_t> bytes, const std::string& name, Checkpoint* out) {
+/// `src` holds the file's `file_size` bytes: a span (decode_checkpoint) or a stream
+/// (is_valid_checkpoint_file, which checks each section's CRC-32 chunk by chunk).
+template <class Source>
+void decode_checkpoint_from(Source& src, std::uint64_t file_size, const std::string& name, Checkpoint* out) {
   auto fail = [&](const std::string& what) { return FormatError(name + ": " + what); };
-  const std::size_t file_size = bytes.size();
-  std::span<const std::uint8_t> rest = bytes;
+  std::uint64_t table_bytes = 0;
   struct Entry {
     std::string name;
     std::uint64_t size;
   };
   std::vector<Entry> entries;
   try {
-    RecordReader table = read_record(rest, "checkpoint", checkpoint_version);
+    RecordReader table = read_record_from(src, "checkpoint", checkpoint_version);
+    table_bytes = record_size(std::string_view("checkpoint").size(), table.remaining());
     const auto count = table.get<std::uint32_t>();
     // Each entry takes at least 17 bytes: checked before the table is reserved.
     if (count > table.remaining() / 17) throw table.error("corrupt section table: " + std::to_string(count) + " sections");
@@ -187,7 +200,7 @@ inline void decode_checkpoint_into(std::span<const std::uint8_t> bytes, const st
     throw fail(e.what());
   }
   // The table says how long the file is: a cut is named by the first section it hits.
-  std::uint64_t expected = file_size - rest.size();
+  std::uint64_t expected = table_bytes;
   for (const auto& e : entries) {
     if (e.size > (std::uint64_t{1} << 48)) throw fail("corrupt section table: section '" + e.name + "' of " + std::to_string(e.size) + " bytes");
     const std::uint64_t end = expected + record_size(e.name.size(), e.size);
@@ -202,9 +215,17 @@ inline void decode_checkpoint_into(std::span<const std::uint8_t> bytes, const st
   for (const auto& e : entries) {
     std::vector<std::uint8_t> payload;
     try {
-      RecordReader r = read_record(rest, e.name, section_version);
-      if (r.remaining() != e.size) throw r.error("holds " + std::to_string(r.remaining()) + " bytes, the table says " + std::to_string(e.size));
-      if (out != nullptr) payload.assign(r.payload().begin(), r.payload().end());
+      auto wrong_size = [&](std::size_t held) {
+        return FormatError("record '" + e.name + "': holds " + std::to_string(held) + " bytes, the table says " +
+                           std::to_string(e.size));
+      };
+      if (out != nullptr) {
+        RecordReader r = read_record_from(src, e.name, section_version);
+        if (r.remaining() != e.size) throw wrong_size(r.remaining());
+        payload.assign(r.payload().begin(), r.payload().end());
+      } else if (const std::size_t held = verify_record_from(src, e.name, section_version); held != e.size) {
+        throw wrong_size(held);
+      }
     } catch (const FormatError& err) {
       // The record is the section: say "section 'x': ..." once, not "record 'x'" too.
       std::string what = err.what();
@@ -232,7 +253,9 @@ inline void decode_checkpoint_into(std::span<const std::uint8_t> bytes, const st
  */
 inline Checkpoint decode_checkpoint(std::span<const std::uint8_t> bytes, const std::string& name = "checkpoint") {
   Checkpoint ck;
-  detail::decode_checkpoint_into(bytes, name, &ck);
+  std::span<const std::uint8_t> rest = bytes;
+  detail::SpanSource src(rest);
+  detail::decode_checkpoint_from(src, bytes.size(), name, &ck);
   return ck;
 }
 
@@ -243,18 +266,29 @@ inline Checkpoint decode_checkpoint(std::span<const std::uint8_t> bytes, const s
  * @return true when read_checkpoint() would succeed.
  */
 inline bool is_valid_checkpoint_file(const std::filesystem::path& path) {
+  // The file is read in chunks and not kept: a checkpoint with a large replay buffer is
+  // checked without a second copy of it in memory.
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) return false;  // opening a FIFO would block
+  const std::uintmax_t size = std::filesystem::file_size(path, ec);
+  if (ec) return false;
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return false;
   try {
-    detail::decode_checkpoint_into(read_file(path), path.string(), nullptr);
-    return true;
+    detail::StreamSource src(in);
+    detail::decode_checkpoint_from(src, size, path.string(), nullptr);
   } catch (const miqd::Error&) {
     return false;
   }
+  // The table accounts for the whole file; a file that grew meanwhile has bytes left.
+  return in.peek() == std::char_traits<char>::eof();
 }
 
 /**
  * @brief Writes a checkpoint atomically, keeping the one it replaces as `<path>.prev`.
  *
- * Steps: encode; write `<path>.tmp`; fsync it; hard-link the current `<path>` (if any) to
+ * Steps: write `<path>.tmp` (the bytes of encode_checkpoint(), section by section from the
+ * payloads, without assembling the file in memory); fsync it; hard-link the current `<path>` (if any) to
  * `<path>.prev`; rename the temporary over `<path>`; fsync the folder. On failure the
  * existing checkpoint is untouched.
  *
@@ -269,7 +303,19 @@ inline bool is_valid_checkpoint_file(const std::filesystem::path& path) {
  */
 inline void write_checkpoint(const std::filesystem::path& path, const Checkpoint& checkpoint) {
   const bool keep_previous = is_valid_checkpoint_file(path);
-  write_file_atomic(path, encode_checkpoint(checkpoint), keep_previous);
+  // The bytes of encode_checkpoint(), written piece by piece from the sections' payloads:
+  // the file is never assembled in memory (a replay buffer's section can be gigabytes).
+  const std::vector<std::uint8_t> table = detail::checkpoint_table(checkpoint);
+  std::vector<detail::RecordFrame> frames;
+  frames.reserve(checkpoint.sections().size());
+  std::vector<std::span<const std::uint8_t>> pieces = {table};
+  for (const auto& s : checkpoint.sections()) {
+    frames.push_back(detail::record_frame(s.name, detail::section_version, s.payload));
+  }
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    pieces.insert(pieces.end(), {frames[i].head, checkpoint.sections()[i].payload, frames[i].crc});
+  }
+  write_file_atomic(path, pieces, keep_previous);
 }
 
 /**

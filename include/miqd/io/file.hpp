@@ -145,17 +145,19 @@ inline std::vector<std::uint8_t> read_file(const std::filesystem::path& path) {
  * @brief Replaces a file's content atomically and durably (see the file comment).
  *
  * @code{.cpp}
- * miqd::io::write_file_atomic("out/checkpoint.bin", bytes, true);  // old one -> .prev
+ * const std::array<std::span<const std::uint8_t>, 2> pieces = {header, payload};
+ * miqd::io::write_file_atomic("out/checkpoint.bin", pieces, true);  // old one -> .prev
  * @endcode
  *
  * @param path           the target file; its folder must exist.
- * @param bytes          the complete new content.
+ * @param pieces         the new content: the concatenation of these byte ranges, written one
+ *                       after the other (a large file need not be assembled in memory).
  * @param keep_previous  keep the file being replaced as `<path>.prev` (replacing an older
  *                       `.prev`); nothing happens to `.prev` when `path` does not exist yet.
  * @throws miqd::io::IoError when any step fails; the target is then left untouched and the
  *         temporary file is removed.
  */
-inline void write_file_atomic(const std::filesystem::path& path, std::span<const std::uint8_t> bytes,
+inline void write_file_atomic(const std::filesystem::path& path, std::span<const std::span<const std::uint8_t>> pieces,
                               bool keep_previous = false) {
   namespace fs = std::filesystem;
   const fs::path dir = path.parent_path();
@@ -172,14 +174,16 @@ inline void write_file_atomic(const std::filesystem::path& path, std::span<const
     (void)::unlink(tmp.c_str());
     throw IoError(what + " '" + tmp.string() + "': " + detail::errno_text(err));
   };
-  std::size_t done = 0;
-  while (done < bytes.size()) {
-    const ::ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      fail("cannot write", errno);
+  for (const auto bytes : pieces) {
+    std::size_t done = 0;
+    while (done < bytes.size()) {
+      const ::ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
+      if (n < 0) {
+        if (errno == EINTR) continue;
+        fail("cannot write", errno);
+      }
+      done += static_cast<std::size_t>(n);
     }
-    done += static_cast<std::size_t>(n);
   }
   if (::fsync(fd) != 0) fail("cannot fsync", errno);
   if (::close(fd) != 0) {
@@ -210,7 +214,8 @@ inline void write_file_atomic(const std::filesystem::path& path, std::span<const
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     if (!out) throw IoError("cannot create '" + tmp.string() + "'");
-    out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+    for (const auto bytes : pieces)
+      out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
     out.flush();
     if (!out) {
       out.close();
@@ -231,6 +236,19 @@ inline void write_file_atomic(const std::filesystem::path& path, std::span<const
     throw IoError("cannot rename '" + tmp.string() + "' to '" + path.string() + "': " + ec.message());
   }
 #endif
+}
+
+/**
+ * @brief Replaces a file's content atomically and durably: write_file_atomic() of one piece.
+ * @param path           the target file; its folder must exist.
+ * @param bytes          the complete new content.
+ * @param keep_previous  keep the file being replaced as `<path>.prev`.
+ * @throws miqd::io::IoError as the other overload.
+ */
+inline void write_file_atomic(const std::filesystem::path& path, std::span<const std::uint8_t> bytes,
+                              bool keep_previous = false) {
+  const std::span<const std::uint8_t> pieces[1] = {bytes};
+  write_file_atomic(path, std::span<const std::span<const std::uint8_t>>(pieces), keep_previous);
 }
 
 }  // namespace miqd::io

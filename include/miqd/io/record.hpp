@@ -95,16 +95,33 @@ inline std::vector<std::uint8_t> record_header(std::string_view name, std::uint3
   return head.take();
 }
 
-/// Appends a whole framed record (header, payload, CRC-32) to `out`.
+/// The two ends of a record's frame around its payload: the header before it and the
+/// CRC-32 (of header and payload) after it.
+struct RecordFrame {
+  std::vector<std::uint8_t> head;
+  std::vector<std::uint8_t> crc;
+};
+
+/// The frame of a record holding `payload`.
+inline RecordFrame record_frame(std::string_view name, std::uint32_t version, std::span<const std::uint8_t> payload) {
+  RecordFrame frame{record_header(name, version, payload.size()), {}};
+  BinaryWriter crc;
+  crc.put<std::uint32_t>(crc32(payload, crc32(frame.head)));
+  frame.crc = crc.take();
+  return frame;
+}
+
+/// Appends a whole framed record (header, payload, CRC-32) to `out`; a caller appending
+/// several reserves their total first (each call reserves only what it appends).
 inline void append_record(std::vector<std::uint8_t>& out, std::string_view name, std::uint32_t version,
                           std::span<const std::uint8_t> payload) {
-  const std::vector<std::uint8_t> head = record_header(name, version, payload.size());
-  BinaryWriter crc;
-  crc.put<std::uint32_t>(crc32(payload, crc32(head)));
-  out.reserve(out.size() + head.size() + payload.size() + 4);
-  out.insert(out.end(), head.begin(), head.end());
+  const RecordFrame frame = record_frame(name, version, payload);
+  if (out.capacity() - out.size() < frame.head.size() + payload.size() + frame.crc.size()) {
+    out.reserve(out.size() + frame.head.size() + payload.size() + frame.crc.size());
+  }
+  out.insert(out.end(), frame.head.begin(), frame.head.end());
   out.insert(out.end(), payload.begin(), payload.end());
-  out.insert(out.end(), crc.bytes().begin(), crc.bytes().end());
+  out.insert(out.end(), frame.crc.begin(), frame.crc.end());
 }
 
 /// Owns the payload bytes of a RecordReader; a base class so that it is built before the
@@ -119,7 +136,8 @@ struct RecordBytes {
  * @brief Builds one record: a miqd::io::BinaryWriter for the payload, framed by write().
  *
  * The payload is kept in memory until write(), because the frame carries its length before
- * it; a part that saves a large buffer therefore holds one extra copy while saving.
+ * it; a part that saves a large buffer from its own storage uses write_record() instead,
+ * which writes the same record without that copy.
  */
 class RecordWriter : public BinaryWriter {
  public:
@@ -166,6 +184,34 @@ class RecordWriter : public BinaryWriter {
   std::string name_;
   std::uint32_t version_;
 };
+
+/**
+ * @brief Writes one record whose payload is the concatenation of `pieces`, straight from
+ * them: the bytes RecordWriter would write for the same payload, without a copy of it (a
+ * replay buffer saves its fields from its own storage this way).
+ * @param os       the stream.
+ * @param name     the record's name (1..255 bytes).
+ * @param version  the payload layout's version.
+ * @param pieces   the payload, in order.
+ * @throws miqd::ConfigError on a bad name; miqd::FormatError naming the record when the
+ *         stream fails.
+ */
+inline void write_record(std::ostream& os, std::string_view name, std::uint32_t version,
+                         std::span<const std::span<const std::uint8_t>> pieces) {
+  detail::check_record_name(name);
+  std::uint64_t size = 0;
+  for (const auto piece : pieces) size += piece.size();
+  const std::vector<std::uint8_t> head = detail::record_header(name, version, size);
+  std::uint32_t crc = crc32(head);
+  for (const auto piece : pieces) crc = crc32(piece, crc);
+  BinaryWriter tail;
+  tail.put<std::uint32_t>(crc);
+  os.write(reinterpret_cast<const char*>(head.data()), static_cast<std::streamsize>(head.size()));
+  for (const auto piece : pieces)
+    os.write(reinterpret_cast<const char*>(piece.data()), static_cast<std::streamsize>(piece.size()));
+  os.write(reinterpret_cast<const char*>(tail.bytes().data()), static_cast<std::streamsize>(tail.size()));
+  if (!os) throw FormatError("record '" + std::string(name) + "': writing to the stream failed");
+}
 
 /**
  * @brief The verified payload of one record, read with the miqd::io::BinaryReader calls.
@@ -251,11 +297,13 @@ class SpanSource {
   std::span<const std::uint8_t>& bytes_;
 };
 
+// Reads and checks a record's header (magic, name, version, length) into `frame`; returns
+// the payload's length.
 template <class Source>
-RecordReader read_record_from(Source& src, std::string_view name, std::uint32_t version) {
+std::size_t read_record_header(Source& src, std::string_view name, std::uint32_t version,
+                               std::vector<std::uint8_t>& frame) {
   const std::string expected = "record '" + std::string(name) + "'";
   auto fail = [&](const std::string& what) { return FormatError(expected + ": " + what); };
-  std::vector<std::uint8_t> frame;
   auto need = [&](std::size_t n, const char* what) {
     const std::size_t got = src.read(frame, n);
     if (got != n)
@@ -280,19 +328,54 @@ RecordReader read_record_from(Source& src, std::string_view name, std::uint32_t 
   if (stored_version != version)
     throw fail("version " + std::to_string(stored_version) + ", this build reads version " + std::to_string(version));
   if (length > std::uint64_t{1} << 48) throw fail("corrupt header: a payload of " + std::to_string(length) + " bytes");
-  std::vector<std::uint8_t> payload;
-  const auto n = static_cast<std::size_t>(length);
-  if (const std::size_t got = src.read(payload, n); got != n)
-    throw fail("truncated (or a corrupt length): the payload needs " + std::to_string(n) + " bytes, only " +
-               std::to_string(got) + " left");
-  const std::uint32_t actual = crc32(payload, crc32(frame));
+  return static_cast<std::size_t>(length);
+}
+
+// The errors after the header, worded alike for the two readers below.
+inline FormatError record_truncated(std::string_view name, std::size_t n, std::size_t got) {
+  return FormatError("record '" + std::string(name) + "': truncated (or a corrupt length): the payload needs " +
+                     std::to_string(n) + " bytes, only " + std::to_string(got) + " left");
+}
+
+template <class Source>
+void check_record_crc(Source& src, std::string_view name, std::uint32_t actual) {
   std::vector<std::uint8_t> tail;
-  if (src.read(tail, 4) != 4) throw fail("truncated: the CRC-32 after the payload is missing");
+  if (src.read(tail, 4) != 4)
+    throw FormatError("record '" + std::string(name) + "': truncated: the CRC-32 after the payload is missing");
   const auto stored = BinaryReader(tail).get<std::uint32_t>();
   if (stored != actual)
-    throw fail("corrupt data: checksum mismatch (CRC-32 stored " + hex32(stored) + ", computed " + hex32(actual) +
-               ")");
+    throw FormatError("record '" + std::string(name) + "': corrupt data: checksum mismatch (CRC-32 stored " +
+                      hex32(stored) + ", computed " + hex32(actual) + ")");
+}
+
+template <class Source>
+RecordReader read_record_from(Source& src, std::string_view name, std::uint32_t version) {
+  std::vector<std::uint8_t> frame;
+  const std::size_t n = read_record_header(src, name, version, frame);
+  std::vector<std::uint8_t> payload;
+  if (const std::size_t got = src.read(payload, n); got != n) throw record_truncated(name, n, got);
+  check_record_crc(src, name, crc32(payload, crc32(frame)));
   return RecordReader(std::string(name), version, std::move(payload));
+}
+
+// The checks of read_record_from without keeping the payload: its CRC-32 is computed over
+// chunks of 1 MiB as they are read. Returns the payload's length.
+template <class Source>
+std::size_t verify_record_from(Source& src, std::string_view name, std::uint32_t version) {
+  std::vector<std::uint8_t> frame;
+  const std::size_t n = read_record_header(src, name, version, frame);
+  std::uint32_t crc = crc32(frame);
+  std::vector<std::uint8_t> chunk;
+  for (std::size_t done = 0; done < n;) {
+    const std::size_t k = std::min<std::size_t>(std::size_t{1} << 20, n - done);
+    chunk.clear();
+    const std::size_t got = src.read(chunk, k);
+    crc = crc32(chunk, crc);
+    done += got;
+    if (got != k) throw record_truncated(name, n, done);
+  }
+  check_record_crc(src, name, crc);
+  return n;
 }
 
 }  // namespace detail

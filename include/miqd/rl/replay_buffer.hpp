@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <istream>
 #include <ostream>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -422,17 +423,29 @@ class ReplayBuffer {
    * @throws FormatError when the stream fails.
    */
   void save(std::ostream& os) const {
-    io::RecordWriter w("rl.replay_buffer", kVersion);
-    w.put<std::uint64_t>(sizeof(T));
-    for (auto r : layout_array(layout_)) w.put<std::uint64_t>(r);
-    w.put<std::uint64_t>(capacity_);
-    w.put<std::uint64_t>(size_);
-    w.put<std::uint64_t>(head_);
-    w.put<std::uint64_t>(total_added_);
-    for (std::size_t f = 0; f < kFields; ++f) {
-      w.put_array(std::span<const T>(storage_[f].data(), rows_[f] * size_));
+    io::BinaryWriter header;
+    header.put<std::uint64_t>(sizeof(T));
+    for (auto r : layout_array(layout_)) header.put<std::uint64_t>(r);
+    header.put<std::uint64_t>(capacity_);
+    header.put<std::uint64_t>(size_);
+    header.put<std::uint64_t>(head_);
+    header.put<std::uint64_t>(total_added_);
+    if constexpr (io::detail::stored_as_is<T>) {
+      // The fields' first size_ columns are contiguous in their storage: the record is
+      // written from them, without a copy of the buffer (which can be gigabytes).
+      std::array<std::span<const std::uint8_t>, 1 + kFields> pieces{};
+      pieces[0] = header.bytes();
+      for (std::size_t f = 0; f < kFields; ++f) {
+        pieces[1 + f] = std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(storage_[f].data()),
+                                                      rows_[f] * size_ * sizeof(T));
+      }
+      io::write_record(os, "rl.replay_buffer", kVersion, pieces);
+    } else {
+      io::RecordWriter w("rl.replay_buffer", kVersion);
+      w.put_bytes(header.bytes());
+      for (std::size_t f = 0; f < kFields; ++f) w.put_array(std::span<const T>(storage_[f].data(), rows_[f] * size_));
+      w.write(os);
     }
-    w.write(os);
   }
 
   /**

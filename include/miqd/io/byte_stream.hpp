@@ -1,0 +1,129 @@
+/**
+ * @file
+ * @brief Binary streams over byte vectors: ByteOutput writes into a vector the caller then
+ * takes, ByteInput reads bytes in place. State saved through `save(std::ostream&)` becomes
+ * a checkpoint section, and is loaded back from one, without the copies a
+ * std::ostringstream or std::istringstream makes (their buffers, str(), a string made from
+ * the bytes): with a replay buffer of gigabytes in the state, each copy is gigabytes.
+ *
+ * @code{.cpp}
+ * miqd::io::ByteOutput out;
+ * loop.save(out);
+ * checkpoint.set("loop", out.take());   // the bytes themselves, moved
+ *
+ * miqd::io::ByteInput in(checkpoint.get("loop"));
+ * loop.load(in);                        // reads the section where it lies
+ * @endcode
+ */
+#pragma once
+
+#include <algorithm>
+#include <cstddef>
+#include <cstdint>
+#include <istream>
+#include <ostream>
+#include <span>
+#include <streambuf>
+#include <utility>
+#include <vector>
+
+namespace miqd::io {
+
+namespace detail {
+
+/// The stream buffer of ByteOutput: appends to a vector. A write that does not fit grows
+/// the vector by half its size or to the size needed, whichever is more, so that one large
+/// write (a replay buffer's record) is not followed by a doubling of everything before it.
+class ByteSink : public std::streambuf {
+ public:
+  std::vector<std::uint8_t>& bytes() noexcept { return bytes_; }
+
+ protected:
+  int_type overflow(int_type c) override {
+    if (traits_type::eq_int_type(c, traits_type::eof())) return traits_type::not_eof(c);
+    const auto byte = static_cast<std::uint8_t>(traits_type::to_char_type(c));
+    append(&byte, 1);
+    return c;
+  }
+
+  std::streamsize xsputn(const char* s, std::streamsize n) override {
+    append(reinterpret_cast<const std::uint8_t*>(s), static_cast<std::size_t>(n));
+    return n;
+  }
+
+ private:
+  void append(const std::uint8_t* s, std::size_t n) {
+    if (bytes_.capacity() - bytes_.size() < n) bytes_.reserve(std::max(bytes_.size() + n, bytes_.size() * 3 / 2));
+    bytes_.insert(bytes_.end(), s, s + n);
+  }
+
+  std::vector<std::uint8_t> bytes_;
+};
+
+/// The stream buffer of ByteInput: the get area is the bytes themselves; seeking (which
+/// the emitters' loaders use to look ahead) moves within them.
+class ByteSource : public std::streambuf {
+ public:
+  explicit ByteSource(std::span<const std::uint8_t> bytes) {
+    // The get area is only read: std::streambuf declares it over non-const chars.
+    char* begin = const_cast<char*>(reinterpret_cast<const char*>(bytes.data()));
+    setg(begin, begin, begin + bytes.size());
+  }
+
+ protected:
+  pos_type seekoff(off_type off, std::ios_base::seekdir dir, std::ios_base::openmode which) override {
+    if (!(which & std::ios_base::in)) return pos_type(off_type(-1));
+    const off_type base = dir == std::ios_base::beg   ? 0
+                          : dir == std::ios_base::cur ? off_type(gptr() - eback())
+                                                      : off_type(egptr() - eback());
+    const off_type to = base + off;
+    if (to < 0 || to > off_type(egptr() - eback())) return pos_type(off_type(-1));
+    setg(eback(), eback() + to, egptr());
+    return pos_type(to);
+  }
+
+  pos_type seekpos(pos_type pos, std::ios_base::openmode which) override {
+    return seekoff(off_type(pos), std::ios_base::beg, which);
+  }
+};
+
+/// Owns the sink before the std::ostream base that writes to it is built (base-from-member).
+struct ByteSinkHolder {
+  ByteSink sink;
+};
+
+/// Owns the source before the std::istream base that reads from it is built.
+struct ByteSourceHolder {
+  explicit ByteSourceHolder(std::span<const std::uint8_t> bytes) : source(bytes) {}
+  ByteSource source;
+};
+
+}  // namespace detail
+
+/// A binary std::ostream over a byte vector (see the file comment). Not copyable or movable.
+class ByteOutput : private detail::ByteSinkHolder, public std::ostream {
+ public:
+  /// An empty stream.
+  ByteOutput() : std::ostream(&sink) {}
+  ByteOutput(const ByteOutput&) = delete;
+  ByteOutput& operator=(const ByteOutput&) = delete;
+
+  /// Room for `n` more bytes before the next allocation.
+  void reserve(std::size_t n) { sink.bytes().reserve(sink.bytes().size() + n); }
+  /// Bytes written so far.
+  [[nodiscard]] std::size_t size() noexcept { return sink.bytes().size(); }
+  /// Moves the bytes out, leaving the stream empty (and usable).
+  [[nodiscard]] std::vector<std::uint8_t> take() noexcept { return std::exchange(sink.bytes(), {}); }
+};
+
+/// A binary std::istream over bytes it does not own (see the file comment); they must
+/// outlive it. Seeking works within them. Not copyable or movable.
+class ByteInput : private detail::ByteSourceHolder, public std::istream {
+ public:
+  /// A stream that reads `bytes`, from their first.
+  explicit ByteInput(std::span<const std::uint8_t> bytes) : detail::ByteSourceHolder(bytes), std::istream(&source) {}
+  ByteInput(const ByteInput&) = delete;
+  ByteInput& operator=(const ByteInput&) = delete;
+};
+
+}  // namespace miqd::io
