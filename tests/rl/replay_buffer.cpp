@@ -2,6 +2,7 @@
 
 #include <miqd/rl/replay_buffer.hpp>
 
+#include <cstring>
 #include <set>
 #include <sstream>
 #include <string>
@@ -302,5 +303,48 @@ TEST_CASE("ReplayBuffer: save and load round trip, then identical behaviour") {
   SUBCASE("a file of another type is rejected") {
     std::istringstream t(std::string(200, 'x'));
     CHECK_THROWS_AS((void)ReplayBuffer<>::load(t), miqd::FormatError);
+  }
+  SUBCASE("a stream that cannot seek reads the same buffer through a copy of the record") {
+    // A stream buffer with no seeking: tellg() fails, so load() takes the record whole.
+    struct Pipe : std::streambuf {
+      explicit Pipe(std::string& s) { setg(s.data(), s.data(), s.data() + s.size()); }
+    };
+    std::string copy = bytes;
+    Pipe pipe(copy);
+    std::istream t(&pipe);
+    CHECK(t.tellg() == std::streampos(-1));
+    const ReplayBuffer<> d = ReplayBuffer<>::load(t);
+    std::istringstream seekable(bytes);
+    const ReplayBuffer<> e = ReplayBuffer<>::load(seekable);  // read in place
+    CHECK(d.states() == e.states());
+    CHECK(d.actions() == e.actions());
+    CHECK(d.next_observations() == e.next_observations());
+    CHECK(d.episode_descriptors() == e.episode_descriptors());
+    CHECK(d.head() == 2);
+    CHECK(e.head() == 2);
+    CHECK(d.total_added() == e.total_added());
+    std::string cut_copy = bytes.substr(0, bytes.size() - 9);
+    Pipe cut(cut_copy);
+    std::istream tc(&cut);
+    CHECK_THROWS_WITH_AS((void)ReplayBuffer<>::load(tc), doctest::Contains("truncated"), miqd::FormatError);
+  }
+  SUBCASE("a length and transition count raised together are refused before any allocation") {
+    // The record's length (after the magic, name length, name and version) and the stored
+    // transition count (the payload's 9th integer) raised alike describe 10^9 transitions
+    // the stream does not hold: refused as truncated, without allocating them.
+    std::string big = bytes;
+    const std::size_t length_at = 8 + 2 + std::string("rl.replay_buffer").size() + 4;
+    const std::size_t size_at = length_at + 8 + 8 * 8;
+    std::uint64_t length = 0, size = 0;
+    std::memcpy(&length, big.data() + length_at, 8);
+    std::memcpy(&size, big.data() + size_at, 8);
+    REQUIRE(size == 5);
+    const std::uint64_t per_transition = (length - 11 * 8) / size;
+    size = 1'000'000'000;
+    length = 11 * 8 + size * per_transition;
+    std::memcpy(big.data() + length_at, &length, 8);
+    std::memcpy(big.data() + size_at, &size, 8);
+    std::istringstream t(big);
+    CHECK_THROWS_WITH_AS((void)ReplayBuffer<>::load(t), doctest::Contains("truncated"), miqd::FormatError);
   }
 }

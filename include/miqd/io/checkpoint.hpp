@@ -220,9 +220,8 @@ void decode_checkpoint_from(Source& src, std::uint64_t file_size, const std::str
                            std::to_string(e.size));
       };
       if (out != nullptr) {
-        RecordReader r = read_record_from(src, e.name, section_version);
-        if (r.remaining() != e.size) throw wrong_size(r.remaining());
-        payload.assign(r.payload().begin(), r.payload().end());
+        payload = read_record_payload(src, e.name, section_version);  // kept as read: no second copy
+        if (payload.size() != e.size) throw wrong_size(payload.size());
       } else if (const std::size_t held = verify_record_from(src, e.name, section_version); held != e.size) {
         throw wrong_size(held);
       }

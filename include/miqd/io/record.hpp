@@ -348,14 +348,20 @@ void check_record_crc(Source& src, std::string_view name, std::uint32_t actual) 
                       hex32(stored) + ", computed " + hex32(actual) + ")");
 }
 
+// The verified payload of the next record (what read_record_from wraps in a reader).
 template <class Source>
-RecordReader read_record_from(Source& src, std::string_view name, std::uint32_t version) {
+std::vector<std::uint8_t> read_record_payload(Source& src, std::string_view name, std::uint32_t version) {
   std::vector<std::uint8_t> frame;
   const std::size_t n = read_record_header(src, name, version, frame);
   std::vector<std::uint8_t> payload;
   if (const std::size_t got = src.read(payload, n); got != n) throw record_truncated(name, n, got);
   check_record_crc(src, name, crc32(payload, crc32(frame)));
-  return RecordReader(std::string(name), version, std::move(payload));
+  return payload;
+}
+
+template <class Source>
+RecordReader read_record_from(Source& src, std::string_view name, std::uint32_t version) {
+  return RecordReader(std::string(name), version, read_record_payload(src, name, version));
 }
 
 // The checks of read_record_from without keeping the payload: its CRC-32 is computed over

@@ -439,7 +439,7 @@ class ReplayBuffer {
         pieces[1 + f] = std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(storage_[f].data()),
                                                       rows_[f] * size_ * sizeof(T));
       }
-      io::write_record(os, "rl.replay_buffer", kVersion, pieces);
+      io::write_record(os, kRecord, kVersion, pieces);
     } else {
       io::RecordWriter w("rl.replay_buffer", kVersion);
       w.put_bytes(header.bytes());
@@ -456,7 +456,65 @@ class ReplayBuffer {
    *         inconsistent ring or a checksum mismatch.
    */
   [[nodiscard]] static ReplayBuffer load(std::istream& is) {
-    io::RecordReader r = io::read_record(is, "rl.replay_buffer", kVersion);
+    if constexpr (io::detail::stored_as_is<T>) {
+      if (is.tellg() != std::streampos(-1)) return load_in_place(is);
+    }
+    // A stream that cannot tell its position (a pipe): the record is read whole, in
+    // bounded chunks, and then copied into the storage.
+    io::RecordReader r = io::read_record(is, kRecord, kVersion);
+    ReplayBuffer buf = from_header(r, r.remaining() - std::min<std::size_t>(r.remaining(), 11 * sizeof(std::uint64_t)));
+    for (std::size_t f = 0; f < kFields; ++f) {
+      r.get_array(std::span<T>(buf.storage_[f].data(), buf.rows_[f] * buf.size_));
+    }
+    r.expect_end();
+    return buf;
+  }
+
+ private:
+  static constexpr const char* kRecord = "rl.replay_buffer";
+
+  // load() from a seekable stream on a host whose bytes are the stored ones: the header,
+  // then each field's columns read straight into the storage with the CRC-32 computed as
+  // they arrive, so the record is never copied in memory. The stream must hold the
+  // payload the header announces before any of it is allocated (a corrupt length cannot
+  // make the reader allocate more than the file has).
+  static ReplayBuffer load_in_place(std::istream& is) {
+    io::detail::StreamSource src(is);
+    std::vector<std::uint8_t> frame, head;
+    const std::size_t n = io::detail::read_record_header(src, kRecord, kVersion, frame);
+    const std::size_t header_bytes = std::min<std::size_t>(n, 11 * sizeof(std::uint64_t));
+    if (const std::size_t got = src.read(head, header_bytes); got != header_bytes) {
+      throw io::detail::record_truncated(kRecord, n, got);
+    }
+    const std::streampos at = is.tellg();
+    is.seekg(0, std::ios::end);
+    const std::streamoff left = is.tellg() - at;
+    is.seekg(at);
+    if (!is || left < 0 || static_cast<std::uint64_t>(left) < n - header_bytes) {
+      throw io::detail::record_truncated(kRecord, n, header_bytes + static_cast<std::size_t>(std::max<std::streamoff>(left, 0)));
+    }
+    {
+      io::BinaryReader r(head, "record '" + std::string(kRecord) + "'");
+      ReplayBuffer buf = from_header(r, n - header_bytes);
+      std::uint32_t crc = io::crc32(head, io::crc32(frame));
+      std::size_t done = header_bytes;
+      for (std::size_t f = 0; f < kFields; ++f) {
+        const std::size_t bytes = buf.rows_[f] * buf.size_ * sizeof(T);
+        char* data = reinterpret_cast<char*>(buf.storage_[f].data());
+        is.read(data, static_cast<std::streamsize>(bytes));
+        const auto got = static_cast<std::size_t>(is.gcount());
+        if (got != bytes) throw io::detail::record_truncated(kRecord, n, done + got);
+        crc = io::crc32(std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(data), bytes), crc);
+        done += bytes;
+      }
+      io::detail::check_record_crc(src, kRecord, crc);
+      return buf;
+    }
+  }
+
+  // The buffer a record's header describes, with room for its transitions (not yet read),
+  // after checking the header and that `payload_left` bytes are exactly those transitions.
+  static ReplayBuffer from_header(io::BinaryReader& r, std::size_t payload_left) {
     if (const auto s = r.get<std::uint64_t>(); s != sizeof(T)) {
       throw r.error("scalar size " + std::to_string(s) + " does not match this buffer type's " +
                     std::to_string(sizeof(T)));
@@ -477,20 +535,18 @@ class ReplayBuffer {
     // The stored rows must be exactly what is left, checked before the slots are allocated.
     std::uint64_t per_slot = 0;
     for (auto rows : buf.rows_) per_slot += rows;
-    if (size > r.remaining() / (per_slot * sizeof(T)) || size * per_slot * sizeof(T) != r.remaining()) {
+    if (size > payload_left / (per_slot * sizeof(T)) || size * per_slot * sizeof(T) != payload_left) {
       throw r.error(std::to_string(size) + " transitions of " + std::to_string(per_slot) +
-                    " values do not match the " + std::to_string(r.remaining()) + " bytes stored");
+                    " values do not match the " + std::to_string(payload_left) + " bytes stored");
     }
     buf.reserve(static_cast<std::size_t>(size));
-    for (std::size_t f = 0; f < kFields; ++f) {
-      r.get_array(std::span<T>(buf.storage_[f].data(), buf.rows_[f] * size));
-    }
-    r.expect_end();
     buf.size_ = static_cast<std::size_t>(size);
     buf.head_ = static_cast<std::size_t>(head);
     buf.total_added_ = total;
     return buf;
   }
+
+ public:
 
  private:
   enum Field : std::size_t {
