@@ -198,7 +198,12 @@ int drive(Algo& algo, const Config& cfg, const std::vector<int>& /*picture_bins*
     miqd::io::BinaryWriter history;
     run::put_rows(history, rows);
     ck.set("metrics", history.take());
-    miqd::io::ByteOutput state;  // the section's bytes themselves: no string copies
+    // The state's size first, then the state into storage of exactly that size: with a
+    // replay buffer of gigabytes, a stream that grew would hold 2.5 copies for a moment.
+    miqd::io::ByteCounter size;
+    algo.save(size);
+    miqd::io::ByteOutput state;
+    state.reserve(size.size());
     algo.save(state);
     ck.set("loop", state.take());
     ck.set(run::EliteOrigins::kSection, origins.bytes());

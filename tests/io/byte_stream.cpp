@@ -25,7 +25,7 @@ void write_two_records(std::ostream& os, std::size_t n) {
 
 }  // namespace
 
-TEST_CASE("ByteOutput: the same bytes as an ostringstream, taken without a copy; the stream stays usable") {
+TEST_CASE("ByteOutput: the same bytes as an ostringstream, taken without a copy; ByteCounter counts them") {
   for (const std::size_t n : {std::size_t{0}, std::size_t{1}, std::size_t{1000}, std::size_t{3} << 20}) {
     CAPTURE(n);
     std::ostringstream reference;
@@ -36,6 +36,17 @@ TEST_CASE("ByteOutput: the same bytes as an ostringstream, taken without a copy;
     CHECK(out.good());
     const std::string expected = reference.str() + "!";
     CHECK(out.size() == expected.size());
+    miqd::io::ByteCounter counter;
+    write_two_records(counter, n);
+    counter.put('!');
+    CHECK(counter.size() == expected.size());
+    miqd::io::ByteOutput sized;
+    sized.reserve(counter.size());
+    write_two_records(sized, n);
+    sized.put('!');
+    const std::vector<std::uint8_t> exact = sized.take();
+    CHECK(exact.capacity() == expected.size());  // reserved once, never grown
+    CHECK(std::string(exact.begin(), exact.end()) == expected);
     const std::vector<std::uint8_t> bytes = out.take();
     CHECK(std::string(bytes.begin(), bytes.end()) == expected);
     CHECK(out.size() == 0);

@@ -7,7 +7,10 @@
  * the bytes): with a replay buffer of gigabytes in the state, each copy is gigabytes.
  *
  * @code{.cpp}
+ * miqd::io::ByteCounter count;          // how many bytes the state takes, storing none
+ * loop.save(count);
  * miqd::io::ByteOutput out;
+ * out.reserve(count.size());            // one allocation: no growth copies either
  * loop.save(out);
  * checkpoint.set("loop", out.take());   // the bytes themselves, moved
  *
@@ -60,6 +63,25 @@ class ByteSink : public std::streambuf {
   std::vector<std::uint8_t> bytes_;
 };
 
+/// The stream buffer of ByteCounter: counts what is written and keeps nothing.
+class CountingSink : public std::streambuf {
+ public:
+  [[nodiscard]] std::size_t count() const noexcept { return count_; }
+
+ protected:
+  int_type overflow(int_type c) override {
+    if (!traits_type::eq_int_type(c, traits_type::eof())) ++count_;
+    return traits_type::not_eof(c);
+  }
+  std::streamsize xsputn(const char* /*s*/, std::streamsize n) override {
+    count_ += static_cast<std::size_t>(n);
+    return n;
+  }
+
+ private:
+  std::size_t count_ = 0;
+};
+
 /// The stream buffer of ByteInput: the get area is the bytes themselves; seeking (which
 /// the emitters' loaders use to look ahead) moves within them.
 class ByteSource : public std::streambuf {
@@ -92,6 +114,11 @@ struct ByteSinkHolder {
   ByteSink sink;
 };
 
+/// Owns the counter before the std::ostream base that writes to it is built.
+struct CountingSinkHolder {
+  CountingSink counter;
+};
+
 /// Owns the source before the std::istream base that reads from it is built.
 struct ByteSourceHolder {
   explicit ByteSourceHolder(std::span<const std::uint8_t> bytes) : source(bytes) {}
@@ -114,6 +141,19 @@ class ByteOutput : private detail::ByteSinkHolder, public std::ostream {
   [[nodiscard]] std::size_t size() noexcept { return sink.bytes().size(); }
   /// Moves the bytes out, leaving the stream empty (and usable).
   [[nodiscard]] std::vector<std::uint8_t> take() noexcept { return std::exchange(sink.bytes(), {}); }
+};
+
+/// A std::ostream that only counts the bytes written to it: the size a ByteOutput will
+/// need, so that it is allocated once (a vector that grows holds its old and new storage
+/// at once, 2.5 times the state for a moment). Not copyable or movable.
+class ByteCounter : private detail::CountingSinkHolder, public std::ostream {
+ public:
+  /// A count of zero.
+  ByteCounter() : std::ostream(&counter) {}
+  ByteCounter(const ByteCounter&) = delete;
+  ByteCounter& operator=(const ByteCounter&) = delete;
+  /// Bytes written so far.
+  [[nodiscard]] std::size_t size() const noexcept { return counter.count(); }
 };
 
 /// A binary std::istream over bytes it does not own (see the file comment); they must
