@@ -36,8 +36,8 @@
 #include <fstream>
 #include <span>
 #include <string>
-#include <system_error>
 #include <string_view>
+#include <system_error>
 #include <utility>
 #include <vector>
 
@@ -287,8 +287,8 @@ inline bool is_valid_checkpoint_file(const std::filesystem::path& path) {
  * @brief Writes a checkpoint atomically, keeping the one it replaces as `<path>.prev`.
  *
  * Steps: write `<path>.tmp` (the bytes of encode_checkpoint(), section by section from the
- * payloads, without assembling the file in memory); fsync it; hard-link the current `<path>` (if any) to
- * `<path>.prev`; rename the temporary over `<path>`; fsync the folder. On failure the
+ * payloads, without assembling the file in memory); fsync it; hard-link the current
+ * `<path>` (if any) to `<path>.prev`; rename the temporary over `<path>`; fsync the folder. On failure the
  * existing checkpoint is untouched.
  *
  * Only a current file that is itself a valid checkpoint is kept as `<path>.prev`. After

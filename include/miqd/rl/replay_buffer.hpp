@@ -441,7 +441,7 @@ class ReplayBuffer {
       }
       io::write_record(os, kRecord, kVersion, pieces);
     } else {
-      io::RecordWriter w("rl.replay_buffer", kVersion);
+      io::RecordWriter w(kRecord, kVersion);
       w.put_bytes(header.bytes());
       for (std::size_t f = 0; f < kFields; ++f) w.put_array(std::span<const T>(storage_[f].data(), rows_[f] * size_));
       w.write(os);
@@ -493,23 +493,21 @@ class ReplayBuffer {
     if (!is || left < 0 || static_cast<std::uint64_t>(left) < n - header_bytes) {
       throw io::detail::record_truncated(kRecord, n, header_bytes + static_cast<std::size_t>(std::max<std::streamoff>(left, 0)));
     }
-    {
-      io::BinaryReader r(head, "record '" + std::string(kRecord) + "'");
-      ReplayBuffer buf = from_header(r, n - header_bytes);
-      std::uint32_t crc = io::crc32(head, io::crc32(frame));
-      std::size_t done = header_bytes;
-      for (std::size_t f = 0; f < kFields; ++f) {
-        const std::size_t bytes = buf.rows_[f] * buf.size_ * sizeof(T);
-        char* data = reinterpret_cast<char*>(buf.storage_[f].data());
-        is.read(data, static_cast<std::streamsize>(bytes));
-        const auto got = static_cast<std::size_t>(is.gcount());
-        if (got != bytes) throw io::detail::record_truncated(kRecord, n, done + got);
-        crc = io::crc32(std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(data), bytes), crc);
-        done += bytes;
-      }
-      io::detail::check_record_crc(src, kRecord, crc);
-      return buf;
+    io::BinaryReader r(head, "record '" + std::string(kRecord) + "'");
+    ReplayBuffer buf = from_header(r, n - header_bytes);
+    std::uint32_t crc = io::crc32(head, io::crc32(frame));
+    std::size_t done = header_bytes;
+    for (std::size_t f = 0; f < kFields; ++f) {
+      const std::size_t bytes = buf.rows_[f] * buf.size_ * sizeof(T);
+      char* data = reinterpret_cast<char*>(buf.storage_[f].data());
+      is.read(data, static_cast<std::streamsize>(bytes));
+      const auto got = static_cast<std::size_t>(is.gcount());
+      if (got != bytes) throw io::detail::record_truncated(kRecord, n, done + got);
+      crc = io::crc32(std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(data), bytes), crc);
+      done += bytes;
     }
+    io::detail::check_record_crc(src, kRecord, crc);
+    return buf;
   }
 
   // The buffer a record's header describes, with room for its transitions (not yet read),
@@ -546,9 +544,6 @@ class ReplayBuffer {
     return buf;
   }
 
- public:
-
- private:
   enum Field : std::size_t {
     kState, kObs, kAction, kReward, kNextState, kNextObs, kDone, kFeature, kFragment,
     kEpisode, kFields
