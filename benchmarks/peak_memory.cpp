@@ -31,7 +31,6 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -47,6 +46,7 @@
 #include <miqd/env/mujoco/mamujoco.hpp>
 #include <miqd/rl/replay_buffer.hpp>
 
+#include "run/config.hpp"
 #include "run/memory.hpp"
 
 namespace {
@@ -55,7 +55,7 @@ namespace fs = std::filesystem;
 
 struct Options {
   std::size_t iterations = 100;
-  std::size_t episode_length = 250;  // miqd-run's default
+  std::size_t episode_length = run::Config{}.episode_length;  // miqd-run's default
   std::size_t threads = 2;
   std::vector<std::string> tasks = {"halfcheetah-2x3", "humanoid-9x8"};
   std::vector<std::string> algos = {"map-elites", "pga-me", "qd-pg", "dcg-me", "miqd"};
@@ -122,14 +122,13 @@ std::uint64_t model_bytes(const Options& o, const std::string& task, const std::
   miqd::env::mujoco::TaskOptions options;
   options.episode_length = o.episode_length;
   const auto env = miqd::env::mujoco::make_task(task, options);
-  // miqd-run's default archive ('auto'): n cells per dimension with n^d closest to 1024.
-  const double per_dimension =
-      std::round(std::pow(1024.0, 1.0 / static_cast<double>(std::max<std::size_t>(env.feature_size(), 1))));
-  const auto cells = static_cast<std::uint64_t>(std::pow(per_dimension, static_cast<double>(env.feature_size())));
-  const std::vector<std::size_t> hidden = {64, 64};  // miqd-run's actors
+  // miqd-run's defaults: the 'auto' archive, the batch, the initial teams, the actors.
+  const run::Config defaults;
+  const run::ArchiveShape shape = run::parse_archive(defaults.archive, env.feature_size());
   const std::size_t held =
       std::min<std::size_t>(miqd::rl::ReplayBuffer<>::default_capacity, evaluations * o.episode_length);
-  const auto in = run::memory_inputs(env, algo, cells, false, 8, 64, o.episode_length, hidden, held);
+  const auto in = run::memory_inputs(env, algo, run::archive_cells(shape.cells, shape.cvt), shape.cvt, defaults.batch,
+                                     defaults.init_teams, o.episode_length, defaults.params.loop.actor_hidden, held);
   return run::estimate_memory(in).total();
 }
 
