@@ -11,9 +11,11 @@
 // run is built and initialised (not timed); each benchmark iteration is one step().
 //
 // Counters per iteration: ranks; sent_B and received_B, the bytes rank 0 sent (commands,
-// team vectors) and received (results, with every transition for PGA-ME's replay buffer);
-// on the MPI rows, speedup = (rank 0 alone) / (all ranks). The floor of an MPI iteration is
-// the loop's own work on rank 0 (PGA-ME's critic training), plus the slowest rank's share.
+// team vectors, and for PGA-ME the workers' policy-gradient offspring: Q_1, parents and
+// their drawn batches) and received (results, with every transition for PGA-ME's replay
+// buffer, and the offspring); pg_s, the seconds of the policy-gradient phase; on the MPI
+// rows, speedup = (rank 0 alone) / (all ranks). The floor of an MPI iteration is the loop's
+// own work on rank 0 (PGA-ME's critic training), plus the slowest rank's share.
 //
 // Flags (before Google Benchmark's own): --episode_length=N (default 1000), --steps=N (timed
 // iterations per row, default 3). The other ranks serve until rank 0's benchmarks end.
@@ -96,9 +98,11 @@ void step(benchmark::State& state, const std::string& name, bool over_mpi) {
       received = algo.evaluator().bytes_received();
     }
     const auto t0 = std::chrono::steady_clock::now();
-    for (auto _ : state) algo.step();
+    double policy_gradient = 0.0;
+    for (auto _ : state) policy_gradient += algo.step().phases[alg::Phase::policy_gradient];
     const double per_step =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / static_cast<double>(g_steps);
+    state.counters["pg_s"] = policy_gradient / static_cast<double>(g_steps);
     int ranks = 1;
     if constexpr (std::is_same_v<Evaluator, Mpi>) {
       ranks = algo.evaluator().ranks();

@@ -118,23 +118,31 @@ kill)
   ;;
 
 hang)
-  args=(--task coop-point --algo map-elites --seed 6 --batch 300 --init-teams 16 --episode-length 100
-        --archive grid:8x8 --iterations 40 --checkpoint-every 1 --threads 1)
-  "$run" "${args[@]}" --out "$work/ref" >/dev/null 2>&1 || fail "reference run failed"
-  out="$work/hung"
-  MIQD_MPI_TIMEOUT=3 mpi 2 "${args[@]}" --out "$out" >/dev/null 2>"$out.err" &
-  launcher=$!
-  wait_rows "$out/metrics.csv" 6
-  worker=$(rank_pid "$out" 1) || fail "rank 1 not found among mpirun's processes"
-  [[ -n ${worker:-} ]] && kill -STOP "$worker"
-  wait_exit "$launcher" "$out"
-  [[ -n ${worker:-} ]] && kill -KILL "$worker" 2>/dev/null
-  [[ $code == 124 ]] && fail "the job did not end within 60 s of rank 1 hanging"
-  [[ $code == 0 ]] && fail "the job exited 0 although rank 1 hung"
-  echo "rank 1 stopped; the job ended with exit code $code"
-  grep -q "rank 1 sent no results within 3" "$out.err" || fail "no message names the hung rank: $(cat "$out.err")"
-  mpi 2 --out "$out" --resume >/dev/null 2>"$out.resume.err" || fail "resume on two ranks failed: $(cat "$out.resume.err")"
-  why=$(same_run "$work/ref" "$out") || fail "hang then resume is not exact: $why"
+  # MAP-Elites waits for the hung rank's episodes; PGA-ME also for its policy-gradient
+  # offspring, whichever comes first after the stop.
+  # (PGA-ME's iterations are longer: its critic's 300 steps and 100-step offspring.)
+  for algo in map-elites pga-me; do
+    if [[ $algo == map-elites ]]; then size=(--batch 300 --iterations 40); else size=(--batch 8 --iterations 12); fi
+    args=(--task coop-point --algo "$algo" --seed 6 "${size[@]}" --init-teams 16 --episode-length 100
+          --archive grid:8x8 --checkpoint-every 1 --threads 1)
+    "$run" "${args[@]}" --out "$work/$algo-ref" >/dev/null 2>&1 || fail "$algo: reference run failed"
+    out="$work/$algo-hung"
+    MIQD_MPI_TIMEOUT=3 mpi 2 "${args[@]}" --out "$out" >/dev/null 2>"$out.err" &
+    launcher=$!
+    wait_rows "$out/metrics.csv" 6
+    worker=$(rank_pid "$out" 1) || fail "$algo: rank 1 not found among mpirun's processes"
+    [[ -n ${worker:-} ]] && kill -STOP "$worker"
+    wait_exit "$launcher" "$out"
+    [[ -n ${worker:-} ]] && kill -KILL "$worker" 2>/dev/null
+    [[ $code == 124 ]] && fail "$algo: the job did not end within 60 s of rank 1 hanging"
+    [[ $code == 0 ]] && fail "$algo: the job exited 0 although rank 1 hung"
+    echo "$algo: rank 1 stopped; the job ended with exit code $code"
+    grep -Eq "rank 1 sent no (results|offspring) within 3" "$out.err" ||
+      fail "$algo: no message names the hung rank: $(cat "$out.err")"
+    mpi 2 --out "$out" --resume >/dev/null 2>"$out.resume.err" ||
+      fail "$algo: resume on two ranks failed: $(cat "$out.resume.err")"
+    why=$(same_run "$work/$algo-ref" "$out") || fail "$algo: hang then resume is not exact: $why"
+  done
   ;;
 
 *)

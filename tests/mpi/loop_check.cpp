@@ -1,9 +1,12 @@
-// Run under mpirun with any number of processes: rank 0 runs MAP-Elites (MA) and PGA-ME
-// (MA) on CoopPoint twice, once evaluating on its own threads and once over every rank
-// (parallel::MpiEvaluator), and requires the two saved states (archive, counters, critic,
-// replay buffer) to be identical bytes; the other ranks serve the evaluations and check
-// that they evaluated their share.
+// Run under mpirun with any number of processes: rank 0 runs MAP-Elites (MA), PGA-ME (MA)
+// and MIQD on CoopPoint twice, once evaluating on its own threads and once over every rank
+// (parallel::MpiEvaluator: the episodes and the policy-gradient offspring), and requires
+// the two saved states (archive, counters, critics, MINE, replay buffers) to be identical
+// bytes; the other ranks serve and check that they evaluated their share of the teams and
+// computed their share of the offspring.
+#include <miqd/algorithm/apportion.hpp>
 #include <miqd/algorithm/map_elites.hpp>
+#include <miqd/algorithm/miqd.hpp>
 #include <miqd/algorithm/pga_map_elites.hpp>
 #include <miqd/archive/grid.hpp>
 #include <miqd/env/coop_point.hpp>
@@ -20,10 +23,12 @@ namespace {
 using Env = miqd::env::CoopPoint;
 using Mpi = miqd::parallel::MpiEvaluator<Env>;
 
+constexpr std::size_t kBatch = 7, kInitTeams = 20, kIterations = 3;
+
 miqd::algorithm::LoopParams loop_params(std::uint64_t seed) {
   miqd::algorithm::LoopParams p;
-  p.batch_size = 7;  // not a multiple of 2 or 3: uneven shares
-  p.init_teams = 20;
+  p.batch_size = kBatch;  // not a multiple of 2 or 3: uneven shares
+  p.init_teams = kInitTeams;
   p.seed = seed;
   p.threads = 2;
   p.actor_hidden = {8};
@@ -40,10 +45,36 @@ miqd::algorithm::PgEmitterParams small_pg() {
   return pg;
 }
 
+miqd::algorithm::MiqdEmitterParams small_miqd() {
+  miqd::algorithm::MiqdEmitterParams mi;
+  mi.critic_steps = 10;
+  mi.batch_size = 32;
+  mi.critic.hidden_sizes = {32, 32};
+  mi.mine.hidden = {16};
+  mi.mine.batch_size = 32;
+  mi.policy_gradient.steps = 5;
+  mi.policy_gradient.batch_size = 32;
+  return mi;
+}
+
+// Policy-gradient offspring per iteration: the gradient emitter's count of the batch
+// (apportioned by share), less PGA-ME's injected greedy actor (MIQD injects none).
+std::size_t pga_offspring() {
+  const auto emitters = miqd::algorithm::pga_me_emitters(small_pg());
+  const double shares[2] = {std::get<0>(emitters).share(), std::get<1>(emitters).share()};
+  return miqd::algorithm::apportion(kBatch, shares)[1] - 1;
+}
+std::size_t miqd_offspring() {
+  const auto emitters = miqd::algorithm::miqd_emitters(small_miqd());
+  const double shares[3] = {std::get<0>(emitters).share(), std::get<1>(emitters).share(),
+                            std::get<2>(emitters).share()};
+  return miqd::algorithm::apportion(kBatch, shares)[1];
+}
+
 template <class Algo>
 std::string run(Algo algo) {
   algo.initialise();
-  for (int i = 0; i < 3; ++i) algo.step();
+  for (std::size_t i = 0; i < kIterations; ++i) algo.step();
   std::ostringstream os;
   algo.save(os);
   return os.str();
@@ -66,19 +97,22 @@ bool same_over_mpi(const char* name, std::uint64_t seed, MakeEmitters make_emitt
 int main(int argc, char** argv) {
   try {
     miqd::parallel::MpiSession mpi(argc, argv);
-    constexpr int kMpiLoops = 2;  // each loop's evaluator releases the workers when it goes
+    // Each loop's evaluator releases the workers when it goes: MAP-Elites, PGA-ME, MIQD.
+    const std::size_t offspring_per_iteration[] = {0, pga_offspring(), miqd_offspring()};
     if (mpi.rank() != 0) {
-      // Each loop evaluates 20 initial teams and 3 batches of 7; this rank's share of each:
-      std::size_t expected = 0;
-      for (const std::size_t n : {20, 7, 7, 7}) {
+      auto share = [&](std::size_t n) {
         const auto [first, end] = miqd::parallel::mpi_share(n, mpi.rank(), mpi.size());
-        expected += end - first;
-      }
+        return end - first;
+      };
+      // Each loop evaluates the initial teams and kIterations batches; this rank's share:
+      const std::size_t teams = share(kInitTeams) + kIterations * share(kBatch);
       bool ok = true;
-      for (int i = 0; i < kMpiLoops; ++i) {
-        const std::size_t evaluated = Mpi::serve(Env{}, 1);
-        std::printf("rank %d evaluated %zu teams of loop %d (its share: %zu)\n", mpi.rank(), evaluated, i, expected);
-        ok = ok && evaluated == expected;
+      for (const std::size_t per_iteration : offspring_per_iteration) {
+        const std::size_t offspring = kIterations * share(per_iteration);
+        const miqd::parallel::MpiServed served = Mpi::serve(Env{}, 1);
+        std::printf("rank %d evaluated %zu teams (its share: %zu) and computed %zu offspring (its share: %zu)\n",
+                    mpi.rank(), served.teams, teams, served.offspring, offspring);
+        ok = ok && served.teams == teams && served.offspring == offspring;
       }
       return ok ? 0 : 1;
     }
@@ -86,6 +120,7 @@ int main(int argc, char** argv) {
     using namespace miqd::algorithm;
     bool ok = same_over_mpi<MapElitesParts<Env>>("MAP-Elites (MA)", 1, [] { return std::tuple<GaEmitter>(); });
     ok = same_over_mpi<PgaMapElitesParts<Env>>("PGA-ME (MA)", 2, [] { return pga_me_emitters(small_pg()); }) && ok;
+    ok = same_over_mpi<MiqdParts<Env, miqd::archive::Grid>>("MIQD", 3, [] { return miqd_emitters(small_miqd()); }) && ok;
     return ok ? 0 : 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "mpi_loop_check: %s\n", e.what());

@@ -270,3 +270,47 @@ TEST_CASE("PolicyGradient: shape errors") {
   CHECK_THROWS_AS(pg.apply_batch(rng, parents, children, other, buffer), miqd::DimensionError);
   CHECK_THROWS_AS(PolicyGradient<float>(layout, {.steps = 0}), miqd::ConfigError);
 }
+
+TEST_CASE("PolicyGradient: offspring from drawn batches are apply_batch's, bit for bit") {
+  // What an MPI worker does: rank 0 draws each offspring's batches from its buffer, the
+  // worker runs the offspring on a critic that holds only a copy of Q_1.
+  miqd::Rng rng(25);
+  const auto layout = team_layout();
+  auto buffer = random_buffer(rng, 2);
+  rl::TwinCritic<float> critic(4, 3, small_critic(2), rng);
+  PolicyGradient<float> pg(layout, {.steps = 7, .batch_size = 16});
+  const MatrixX<float> parents = random_teams(layout, 3, rng);
+  const MatrixX<float> d = uniform(2, 3, rng);
+  const miqd::Rng root(99);
+  miqd::parallel::ThreadPool pool(2);
+  MatrixX<float> expected(parents.rows(), 3);
+  pg.apply_batch(root, parents, expected, critic, buffer, pool, d);
+
+  REQUIRE(pg.drawn_size(4, 5) == 7u * 16u * 9u);
+  MatrixX<float> drawn(static_cast<Eigen::Index>(pg.drawn_size(4, 5)), 3);
+  for (Eigen::Index i = 0; i < 3; ++i) {
+    pg.draw_batches(root, static_cast<std::size_t>(i), buffer,
+                    std::span<float>(drawn.col(i).data(), static_cast<std::size_t>(drawn.rows())));
+  }
+  // Step 0 of offspring 1 is the buffer's first sample with root.split(1): s, then o.
+  miqd::Rng stream = root.split(1);
+  rl::Batch<float> first;
+  buffer.sample(first, 16, stream);
+  CHECK(drawn.col(1).head(64) == Eigen::Map<const VectorX<float>>(first.states.data(), 64));
+  CHECK(drawn.col(1).segment(64, 80) == Eigen::Map<const VectorX<float>>(first.observations.data(), 80));
+
+  rl::TwinCritic<float> copy(4, 3, small_critic(2), rng);  // other weights, then Q_1's
+  REQUIRE(copy.head(0).parameters() != critic.head(0).parameters());
+  copy.head(0).parameters() = critic.head(0).parameters();
+  for (const std::size_t threads : {1, 3}) {
+    miqd::parallel::ThreadPool other(threads);
+    MatrixX<float> children(parents.rows(), 3);
+    pg.apply_drawn_batch(parents, children, copy, drawn, other, d);
+    CHECK(children == expected);
+  }
+  MatrixX<float> children(parents.rows(), 3);
+  CHECK_THROWS_AS(pg.apply_drawn_batch(parents, children, copy, drawn.topRows(drawn.rows() - 1), pool, d),
+                  miqd::DimensionError);
+  CHECK_THROWS_AS(pg.draw_batches(root, 0, buffer, std::span<float>(drawn.col(0).data(), 5)),
+                  miqd::DimensionError);
+}

@@ -19,11 +19,16 @@ namespace miqd::algorithm {
  *
  * @tparam Archive the loop's archive type (an archive::Archive).
  * @tparam Env the loop's environment type (an env::Environment).
+ * @tparam Evaluator the loop's evaluator type (QdLoop's `evaluator_type`); `void` for a
+ *         context built outside a loop. An emitter may hand work other than episodes to an
+ *         evaluator that offers it: the gradient emitters give their policy-gradient
+ *         offspring to one with a `policy_gradient` member (parallel::MpiEvaluator, which
+ *         spreads them over the ranks of an MPI job).
  *
  * Emitters read the archive (to draw parents or neighbours) but never modify it: only the
  * loop inserts, so that insertion order, and with it the archive, depends on the seed alone.
  */
-template <class Archive, class Env>
+template <class Archive, class Env, class Evaluator = void>
 struct Context {
   const Archive& archive;               ///< the elites so far (read-only for emitters)
   const nn::TeamLayout& layout;         ///< where each agent's actor lives in a team vector
@@ -37,6 +42,8 @@ struct Context {
   /// The loop's replay buffers, shared by the emitters that store the same transitions
   /// (ReplayBuffers::acquire); null outside a QdLoop, where each emitter keeps its own.
   ReplayBuffers* replay_buffers = nullptr;
+  /// The loop's evaluator; null outside a QdLoop.
+  Evaluator* evaluator = nullptr;
 };
 
 }  // namespace miqd::algorithm

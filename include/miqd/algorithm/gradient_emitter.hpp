@@ -133,8 +133,9 @@ concept SplitTrainableReward =
  *   A trained intrinsic reward takes its step on each batch as the batch is drawn.
  * - **emit**: parents drawn uniformly from the archive climb dQ_1(s, u, d*)/du
  *   (variation::PolicyGradient, eq. 9), each with the d* the Conditioning part gives it,
- *   concurrently on the loop's thread pool; the Target values part's actor fills the last
- *   columns it claims (injected()).
+ *   concurrently on the loop's thread pool, or over the ranks of an MPI job where the loop's
+ *   evaluator offers a `policy_gradient` member (parallel::MpiEvaluator); the Target values
+ *   part's actor fills the last columns it claims (injected()).
  * - **observe**: every valid episode of the batch (genetic offspring included) enters the
  *   buffer, as the Conditioning part records it.
  *
@@ -369,7 +370,22 @@ class GradientEmitter {
       auto children = out.middleCols(static_cast<Eigen::Index>(first), static_cast<Eigen::Index>(n_pg));
       if (trainable()) {
         const Rng pg_rng = rng.split(0);
-        pg_->apply_batch(pg_rng, parents, children, *critic_, buffer_.buffer(), ctx.pool, offspring_targets_);
+        // An evaluator that can run offspring (MpiEvaluator: over the ranks of an MPI job)
+        // gets them; the children are the same bits either way.
+        bool offloaded = false;
+        if constexpr (requires {
+                        ctx.evaluator->policy_gradient(*pg_, pg_rng, parents, children, *critic_, buffer_.buffer(),
+                                                       ctx.pool, offspring_targets_);
+                      }) {
+          if (ctx.evaluator != nullptr) {
+            ctx.evaluator->policy_gradient(*pg_, pg_rng, parents, children, *critic_, buffer_.buffer(), ctx.pool,
+                                           offspring_targets_);
+            offloaded = true;
+          }
+        }
+        if (!offloaded) {
+          pg_->apply_batch(pg_rng, parents, children, *critic_, buffer_.buffer(), ctx.pool, offspring_targets_);
+        }
       } else {
         children = parents;
       }

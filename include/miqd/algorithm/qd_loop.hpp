@@ -200,10 +200,10 @@ class QdLoop {
   using environment_type = typename Parts::environment_type;  ///< the task
   using archive_type = typename Parts::archive_type;          ///< where elites live
   using emitters_type = typename Parts::emitters_type;        ///< std::tuple of emitters
-  using context_type = Context<archive_type, environment_type>;  ///< what emitters see
   using batch_type = MatrixX<float>;                          ///< one team per column
   using results_type = std::vector<env::EpisodeResult>;       ///< one result per column
   using evaluator_type = typename evaluator_of<Parts>::type;  ///< runs the episodes of a batch
+  using context_type = Context<archive_type, environment_type, evaluator_type>;  ///< what emitters see
 
   static_assert(env::Environment<environment_type>,
                 "QdLoop: Parts::environment_type must model miqd::env::Environment "
@@ -497,7 +497,8 @@ class QdLoop {
   }
 
   context_type context() {
-    return context_type{archive_, layout_, env_, pool_, params_.rollout, iteration_, &phases_, &replay_buffers_};
+    return context_type{archive_, layout_, env_, pool_, params_.rollout, iteration_, &phases_, &replay_buffers_,
+                        &evaluator_};
   }
 
   bool needs_transitions() const {

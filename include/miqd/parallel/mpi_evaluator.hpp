@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <array>
 #include <chrono>
+#include <climits>
 #include <cstddef>
 #include <cstdint>
 #include <exception>
@@ -32,6 +33,9 @@
 #include <miqd/nn/team.hpp>
 #include <miqd/parallel/evaluator.hpp>
 #include <miqd/parallel/thread_pool.hpp>
+#include <miqd/rl/replay_buffer.hpp>
+#include <miqd/rl/twin_critic.hpp>
+#include <miqd/variation/policy_gradient.hpp>
 
 namespace miqd::parallel {
 
@@ -72,6 +76,12 @@ inline std::pair<std::size_t, std::size_t> mpi_share(std::size_t n, int rank, in
   return {n * r / R, n * (r + 1) / R};
 }
 
+/// @brief What a rank's MpiEvaluator::serve did before rank 0 released it.
+struct MpiServed {
+  std::size_t teams = 0;      ///< episodes evaluated
+  std::size_t offspring = 0;  ///< policy-gradient offspring computed
+};
+
 /// @brief Settings of parallel::MpiEvaluator.
 struct MpiParams {
   /// How long rank 0 waits for a rank's results before it stops the run with an error
@@ -87,6 +97,7 @@ inline constexpr int kMpiTagResults = 7103;  // worker -> rank 0: the share's re
 
 inline constexpr std::uint8_t kMpiStop = 0;
 inline constexpr std::uint8_t kMpiEvaluate = 1;
+inline constexpr std::uint8_t kMpiPolicyGradient = 2;
 inline constexpr std::uint8_t kMpiOk = 0;
 inline constexpr std::uint8_t kMpiFailed = 1;
 
@@ -215,6 +226,52 @@ inline env::RolloutOptions get_options(io::BinaryReader& r) {
   return o;
 }
 
+// What a worker needs to rebuild the policy-gradient operator and the critic's Q_1: the
+// team layout, the operator's parameters, and the critic's sizes and hidden layers.
+inline void put_policy_gradient_shape(io::BinaryWriter& w, const nn::TeamLayout& layout,
+                                      const variation::PolicyGradientParams& p, const rl::TwinCritic<float>& critic) {
+  put_layout(w, layout);
+  w.put<std::uint64_t>(p.steps);
+  w.put<std::uint64_t>(p.batch_size);
+  for (const double x : {p.learning_rate, p.adam_beta1, p.adam_beta2, p.adam_epsilon}) w.put(x);
+  w.put<std::uint64_t>(critic.state_size());
+  w.put<std::uint64_t>(critic.action_size());
+  w.put<std::uint64_t>(critic.conditioning_size());
+  put_sizes(w, critic.params().hidden_sizes);
+  w.put(critic.params().hidden_activation);
+}
+
+// A worker's policy-gradient operator and a critic holding rank 0's Q_1, rebuilt only
+// when rank 0's shape message changes.
+struct PolicyGradientWorker {
+  std::vector<std::uint8_t> shape;  // the message they were built from
+  std::unique_ptr<variation::PolicyGradient<float>> op;
+  std::unique_ptr<rl::TwinCritic<float>> critic;
+
+  void rebuild(std::span<const std::uint8_t> bytes) {
+    if (op && std::equal(bytes.begin(), bytes.end(), shape.begin(), shape.end())) return;
+    io::BinaryReader r(bytes, "MpiEvaluator: policy-gradient shape from rank 0");
+    const nn::TeamLayout layout = get_layout(r);
+    variation::PolicyGradientParams p;
+    p.steps = static_cast<std::size_t>(r.get<std::uint64_t>());
+    p.batch_size = static_cast<std::size_t>(r.get<std::uint64_t>());
+    for (double* x : {&p.learning_rate, &p.adam_beta1, &p.adam_beta2, &p.adam_epsilon}) *x = r.get<double>();
+    const auto state_size = static_cast<std::size_t>(r.get<std::uint64_t>());
+    const auto action_size = static_cast<std::size_t>(r.get<std::uint64_t>());
+    rl::TwinCriticParams c;
+    c.conditioning_size = static_cast<std::size_t>(r.get<std::uint64_t>());
+    c.hidden_sizes = get_sizes(r);
+    c.hidden_activation = r.get<nn::Activation>();
+    r.expect_end();
+    op.reset();
+    critic.reset();
+    op = std::make_unique<variation::PolicyGradient<float>>(layout, p);
+    Rng unused(0);  // the weights are rank 0's, copied in before every use
+    critic = std::make_unique<rl::TwinCritic<float>>(state_size, action_size, c, unused);
+    shape.assign(bytes.begin(), bytes.end());
+  }
+};
+
 // Evaluates columns [0, count) of `teams` (global indices first + j) on `local`, team j
 // with root.split(first + j), as rank 0's loop would have.
 template <class E>
@@ -330,9 +387,7 @@ class MpiEvaluator {
     const auto rows = static_cast<std::size_t>(teams.rows());
     miqd::detail::check_size("MpiEvaluator::evaluate_teams: team vector size (rows)", rows,
                              layout.num_parameters());
-    // The workers' shares first, so that they run while rank 0 runs its own. The sends do
-    // not block: a worker that stopped reading (hung) must not hold rank 0 past the
-    // deadline of its wait for results below. Their buffers live in pending_ until done.
+    // The workers' shares first, so that they run while rank 0 runs its own.
     release_pending();
     pending_.reserve(static_cast<std::size_t>(ranks_));
     for (int r = 1; r < ranks_; ++r) {
@@ -351,13 +406,7 @@ class MpiEvaluator {
       p.command = command.take();
       const float* share = teams.col(static_cast<Eigen::Index>(first)).data();
       p.teams.assign(share, share + (end - first) * rows);
-      detail::mpi_check(MPI_Isend(p.command.data(), static_cast<int>(p.command.size()), MPI_BYTE, r,
-                                  detail::kMpiTagCommand, MPI_COMM_WORLD, &p.requests[0]),
-                        "MPI_Isend (command)");
-      detail::mpi_check(MPI_Isend(p.teams.data(), static_cast<int>(p.teams.size()), MPI_FLOAT, r,
-                                  detail::kMpiTagTeams, MPI_COMM_WORLD, &p.requests[1]),
-                        "MPI_Isend (teams)");
-      bytes_sent_ += p.command.size() + p.teams.size() * sizeof(float);
+      send_pending(p);
     }
     std::vector<env::EpisodeResult> results(n);
     const auto [first0, end0] = mpi_share(n, 0, ranks_);
@@ -365,47 +414,142 @@ class MpiEvaluator {
     std::move(own.begin(), own.end(), results.begin() + static_cast<std::ptrdiff_t>(first0));
 
     std::vector<std::uint8_t> bytes;
-    for (int r = 1; r < ranks_; ++r) {
-      const auto [first, end] = mpi_share(n, r, ranks_);
-      if (first == end) continue;
-      if (!detail::mpi_receive_bytes(bytes, r, detail::kMpiTagResults, MPI_COMM_WORLD, params_.timeout_seconds)) {
-        throw Error("MpiEvaluator: rank " + std::to_string(r) + " sent no results within " +
-                    std::to_string(params_.timeout_seconds) + " s (dead or hung); the run stops here");
-      }
-      bytes_received_ += bytes.size();
-      io::BinaryReader reader(bytes, "MpiEvaluator: results of rank " + std::to_string(r));
-      if (reader.get<std::uint8_t>() == detail::kMpiFailed) {
-        throw Error("MpiEvaluator: rank " + std::to_string(r) + " failed: " + reader.get_string());
-      }
+    for (const auto& p : pending_) {
+      const auto [first, end] = mpi_share(n, p.rank, ranks_);
+      io::BinaryReader reader = receive_reply(p.rank, bytes, "results");
       for (std::size_t j = first; j < end; ++j) results[j] = detail::get_result(reader);
       reader.expect_end();
     }
-    // Every worker has answered, so it has received what was sent to it.
-    for (auto& p : pending_) {
-      detail::mpi_check(MPI_Waitall(2, p.requests.data(), MPI_STATUSES_IGNORE), "MPI_Waitall (sends)");
-    }
-    pending_.clear();
+    complete_pending();
     return results;
   }
 
   /**
-   * @brief The loop of every rank but 0: evaluates the shares rank 0 sends until rank 0's
-   * MpiEvaluator is destroyed.
+   * @brief Policy-gradient offspring over all ranks: what
+   * variation::PolicyGradient::apply_batch() gives, bit for bit, with rank r of R
+   * computing the columns mpi_share(B, r, R). The gradient emitters call it in place of
+   * apply_batch() when this is the loop's evaluator (algorithm::Context::evaluator).
+   *
+   * Rank 0 draws each worker offspring's batches from its buffer
+   * (PolicyGradient::draw_batches: the s and o of `steps x batch_size` transitions) and
+   * sends them with the critic's Q_1 (its parameters), the parents and their d*; the
+   * worker runs them (PolicyGradient::apply_drawn_batch) while rank 0 runs its own share,
+   * and sends back the children. The workers hold no replay buffer: a mirror would cost
+   * every rank the buffer's memory (gigabytes on humanoid), the batches cost the
+   * transfer of what the steps read.
+   *
+   * @param op the operator (layout and parameters).
+   * @param rng offspring i draws from rng.split(i).
+   * @param parents flat team vectors, one per column.
+   * @param children output, same shape.
+   * @param critic the critic whose Q_1 is climbed.
+   * @param buffer the replay buffer the batches are drawn from.
+   * @param pool rank 0's threads.
+   * @param targets d*_i per column, empty for a plain critic.
+   * @throws miqd::Error naming the rank when a rank fails or sends nothing in time.
+   */
+  void policy_gradient(variation::PolicyGradient<float>& op, const Rng& rng,
+                       const Eigen::Ref<const MatrixX<float>>& parents, Eigen::Ref<MatrixX<float>> children,
+                       const rl::TwinCritic<float>& critic, const rl::ReplayBuffer<float>& buffer, ThreadPool& pool,
+                       const Eigen::Ref<const MatrixX<float>>& targets = MatrixX<float>()) {
+    const auto n = static_cast<std::size_t>(parents.cols());
+    const auto rows = static_cast<std::size_t>(parents.rows());
+    const bool conditioned = targets.size() != 0;
+    if (ranks_ == 1 || n == 0) {
+      op.apply_batch(rng, parents, children, critic, buffer, pool, targets);
+      return;
+    }
+    miqd::detail::check_size("MpiEvaluator::policy_gradient: children (columns)",
+                             static_cast<std::size_t>(children.cols()), n);
+    const auto& l = buffer.layout();
+    const std::size_t drawn = op.drawn_size(l.state_size, l.observation_size);
+    const std::size_t d_size = conditioned ? static_cast<std::size_t>(targets.rows()) : 0;
+    io::BinaryWriter shape;
+    detail::put_policy_gradient_shape(shape, op.layout(), op.params(), critic);
+    const std::vector<std::uint8_t> shape_bytes = shape.take();
+    const auto q1 = critic.head(0).parameter_span();
+
+    release_pending();
+    pending_.reserve(static_cast<std::size_t>(ranks_));
+    for (int r = 1; r < ranks_; ++r) {
+      const auto [first, end] = mpi_share(n, r, ranks_);
+      if (first == end) continue;
+      const std::size_t count = end - first;
+      io::BinaryWriter command;
+      command.put(detail::kMpiPolicyGradient);
+      command.put<std::uint64_t>(count);
+      command.put_vector(std::span<const std::uint8_t>(shape_bytes));
+      auto& p = pending_.emplace_back();
+      p.rank = r;
+      p.command = command.take();
+      // Q_1, then the parents, their d* and their batches, column after column.
+      const std::size_t total = q1.size() + count * (rows + d_size + drawn);
+      if (total > static_cast<std::size_t>(INT_MAX)) {
+        throw ConfigError("MpiEvaluator::policy_gradient: " + std::to_string(total) +
+                          " values for rank " + std::to_string(r) + " exceed one MPI message; use more ranks");
+      }
+      p.teams.resize(total);
+      float* at = std::copy(q1.begin(), q1.end(), p.teams.data());
+      for (std::size_t j = first; j < end; ++j) {
+        at = std::copy_n(parents.col(static_cast<Eigen::Index>(j)).data(), rows, at);
+      }
+      for (std::size_t j = first; conditioned && j < end; ++j) {
+        at = std::copy_n(targets.col(static_cast<Eigen::Index>(j)).data(), d_size, at);
+      }
+      float* batches = at;
+      pool.parallel_for(count, [&](std::size_t j, std::size_t) {
+        op.draw_batches(rng, first + j, buffer, std::span<float>(batches + j * drawn, drawn));
+      });
+      send_pending(p);
+    }
+    const std::size_t end0 = mpi_share(n, 0, ranks_).second;
+    if (end0 > 0) {
+      const auto m = static_cast<Eigen::Index>(end0);
+      if (conditioned) {
+        op.apply_batch(rng, parents.leftCols(m), children.leftCols(m), critic, buffer, pool, targets.leftCols(m));
+      } else {
+        op.apply_batch(rng, parents.leftCols(m), children.leftCols(m), critic, buffer, pool);
+      }
+    }
+    std::vector<std::uint8_t> bytes;
+    for (const auto& p : pending_) {
+      const auto [first, end] = mpi_share(n, p.rank, ranks_);
+      io::BinaryReader reader = receive_reply(p.rank, bytes, "offspring");
+      const auto values = reader.get_vector<float>();
+      reader.expect_end();
+      if (values.size() != (end - first) * rows) {
+        throw FormatError("MpiEvaluator: rank " + std::to_string(p.rank) + " sent " + std::to_string(values.size()) +
+                          " offspring values, expected " + std::to_string((end - first) * rows));
+      }
+      std::copy(values.begin(), values.end(), children.col(static_cast<Eigen::Index>(first)).data());
+    }
+    complete_pending();
+  }
+
+  /**
+   * @brief The loop of every rank but 0: evaluates the shares rank 0 sends, and computes
+   * the policy-gradient offspring it sends, until rank 0's MpiEvaluator is destroyed.
    * @param prototype the environment (the same as rank 0's).
    * @param threads worker threads of this rank.
    * @param comm the communicator (rank 0 of it runs the loop).
-   * @return the number of teams this rank evaluated.
+   * @return what this rank did: teams evaluated, offspring computed.
    */
-  static std::size_t serve(const E& prototype, std::size_t threads = 1, MPI_Comm comm = MPI_COMM_WORLD) {
+  static MpiServed serve(const E& prototype, std::size_t threads = 1, MPI_Comm comm = MPI_COMM_WORLD) {
     ThreadPool pool(threads);
     Evaluator<E> local(prototype, pool);
     std::vector<std::uint8_t> bytes;
     std::vector<float> teams;
-    std::size_t evaluated = 0;
+    detail::PolicyGradientWorker gradient;
+    MpiServed served;
     while (true) {
       detail::mpi_receive_bytes(bytes, 0, detail::kMpiTagCommand, comm);
       io::BinaryReader command(bytes, "MpiEvaluator: command from rank 0");
-      if (command.get<std::uint8_t>() == detail::kMpiStop) return evaluated;
+      const auto what = command.get<std::uint8_t>();
+      if (what == detail::kMpiStop) return served;
+      if (what == detail::kMpiPolicyGradient) {
+        served.offspring += serve_policy_gradient(command, gradient, pool, teams, comm);
+        continue;
+      }
       const auto first = static_cast<std::size_t>(command.get<std::uint64_t>());
       const auto count = static_cast<std::size_t>(command.get<std::uint64_t>());
       const auto rows = static_cast<std::size_t>(command.get<std::uint64_t>());
@@ -426,7 +570,7 @@ class MpiEvaluator {
         const auto results = detail::evaluate_share(local, layout, teams.data(), rows, first, count, root, options);
         reply.put(detail::kMpiOk);
         for (const auto& r : results) detail::put_result(reply, r);
-        evaluated += count;
+        served.teams += count;
       } catch (const std::exception& e) {
         reply = io::BinaryWriter();
         reply.put(detail::kMpiFailed);
@@ -444,6 +588,93 @@ class MpiEvaluator {
     std::vector<float> teams;
     std::array<MPI_Request, 2> requests{MPI_REQUEST_NULL, MPI_REQUEST_NULL};
   };
+
+  // Starts the non-blocking sends of a worker's command and values. They do not block: a
+  // worker that stopped reading (hung) must not hold rank 0 past the deadline of its wait
+  // for the reply. Their buffers live in pending_ until complete_pending().
+  void send_pending(PendingSend& p) {
+    detail::mpi_check(MPI_Isend(p.command.data(), static_cast<int>(p.command.size()), MPI_BYTE, p.rank,
+                                detail::kMpiTagCommand, MPI_COMM_WORLD, &p.requests[0]),
+                      "MPI_Isend (command)");
+    detail::mpi_check(MPI_Isend(p.teams.data(), static_cast<int>(p.teams.size()), MPI_FLOAT, p.rank,
+                                detail::kMpiTagTeams, MPI_COMM_WORLD, &p.requests[1]),
+                      "MPI_Isend (values)");
+    bytes_sent_ += p.command.size() + p.teams.size() * sizeof(float);
+  }
+
+  // Waits (at most the timeout) for rank r's reply and returns a reader past its status
+  // byte; a reply that reports a failure, or none in time, throws an error naming r.
+  io::BinaryReader receive_reply(int r, std::vector<std::uint8_t>& bytes, const char* what) {
+    if (!detail::mpi_receive_bytes(bytes, r, detail::kMpiTagResults, MPI_COMM_WORLD, params_.timeout_seconds)) {
+      throw Error("MpiEvaluator: rank " + std::to_string(r) + " sent no " + what + " within " +
+                  std::to_string(params_.timeout_seconds) + " s (dead or hung); the run stops here");
+    }
+    bytes_received_ += bytes.size();
+    io::BinaryReader reader(bytes, "MpiEvaluator: " + std::string(what) + " of rank " + std::to_string(r));
+    if (reader.get<std::uint8_t>() == detail::kMpiFailed) {
+      throw Error("MpiEvaluator: rank " + std::to_string(r) + " failed: " + reader.get_string());
+    }
+    return reader;
+  }
+
+  // Every worker has answered, so it has received what was sent to it.
+  void complete_pending() {
+    for (auto& p : pending_) {
+      detail::mpi_check(MPI_Waitall(2, p.requests.data(), MPI_STATUSES_IGNORE), "MPI_Waitall (sends)");
+    }
+    pending_.clear();
+  }
+
+  // A worker's side of policy_gradient(): the command's shape, then Q_1, the parents,
+  // their d* and their batches in one message; the children (or the failure) back.
+  static std::size_t serve_policy_gradient(io::BinaryReader& command, detail::PolicyGradientWorker& gradient,
+                                           ThreadPool& pool, std::vector<float>& values, MPI_Comm comm) {
+    MPI_Status status;
+    detail::mpi_check(MPI_Probe(0, detail::kMpiTagTeams, comm, &status), "MPI_Probe (offspring values)");
+    int received = 0;
+    detail::mpi_check(MPI_Get_count(&status, MPI_FLOAT, &received), "MPI_Get_count");
+    values.resize(static_cast<std::size_t>(received));
+    detail::mpi_check(MPI_Recv(values.data(), received, MPI_FLOAT, 0, detail::kMpiTagTeams, comm, MPI_STATUS_IGNORE),
+                      "MPI_Recv (offspring values)");
+    io::BinaryWriter reply;
+    std::size_t count = 0;
+    try {
+      count = static_cast<std::size_t>(command.get<std::uint64_t>());
+      const auto shape = command.get_vector<std::uint8_t>();
+      command.expect_end();
+      gradient.rebuild(shape);
+      auto& op = *gradient.op;
+      auto& critic = *gradient.critic;
+      const std::size_t rows = op.layout().num_parameters();
+      const std::size_t d_size = critic.conditioning_size();
+      const std::size_t drawn = op.drawn_size(critic.state_size(), op.observation_size());
+      auto q1 = critic.head(0).parameter_span();
+      miqd::detail::check_size("MpiEvaluator::serve: offspring values from rank 0", values.size(),
+                               q1.size() + count * (rows + d_size + drawn));
+      const float* at = values.data();
+      std::copy_n(at, q1.size(), q1.data());
+      at += q1.size();
+      const auto c = static_cast<Eigen::Index>(count);
+      const ConstMatrixMap<float> parents(at, static_cast<Eigen::Index>(rows), c);
+      const ConstMatrixMap<float> targets(at + count * rows, static_cast<Eigen::Index>(d_size), d_size > 0 ? c : 0);
+      const ConstMatrixMap<float> batches(at + count * (rows + d_size), static_cast<Eigen::Index>(drawn), c);
+      MatrixX<float> children(static_cast<Eigen::Index>(rows), c);
+      if (d_size > 0) {
+        op.apply_drawn_batch(parents, children, critic, batches, pool, targets);
+      } else {
+        op.apply_drawn_batch(parents, children, critic, batches, pool);
+      }
+      reply.put(detail::kMpiOk);
+      reply.put_vector(std::span<const float>(children.data(), static_cast<std::size_t>(children.size())));
+    } catch (const std::exception& e) {
+      count = 0;
+      reply = io::BinaryWriter();
+      reply.put(detail::kMpiFailed);
+      reply.put_string(e.what());
+    }
+    detail::mpi_send_bytes(reply.take(), 0, detail::kMpiTagResults, comm);
+    return count;
+  }
 
   // Sends left incomplete by a batch that failed (a worker that never read them) are
   // cancelled, so that their buffers can go.

@@ -6,6 +6,7 @@
  */
 #pragma once
 
+#include <algorithm>
 #include <cstddef>
 #include <memory>
 #include <mutex>
@@ -99,6 +100,8 @@ class PolicyGradient {
   [[nodiscard]] const PolicyGradientParams& params() const noexcept { return params_; }
   /// The team layout.
   [[nodiscard]] const nn::TeamLayout& layout() const noexcept { return shape_->layout; }
+  /// Size of the team's observations o, every agent's concatenated.
+  [[nodiscard]] std::size_t observation_size() const noexcept { return shape_->observation_size(); }
 
   /**
    * @brief One offspring: `child` = `parent` after params().steps policy-gradient steps.
@@ -217,6 +220,89 @@ class PolicyGradient {
         target_descriptors);
   }
 
+  /**
+   * @brief Number of values draw_batches() writes for one offspring: params().steps
+   * batches of params().batch_size transitions, each transition's s then its o.
+   * @param state_size size of s. @param observation_size size of o (agents concatenated).
+   */
+  [[nodiscard]] std::size_t drawn_size(std::size_t state_size, std::size_t observation_size) const noexcept {
+    return params_.steps * params_.batch_size * (state_size + observation_size);
+  }
+
+  /**
+   * @brief The batches offspring i of apply_batch() would draw (with `root.split(i)`),
+   * copied out so that another process, without the buffer, can run that offspring with
+   * apply_drawn_batch(). Step k's batch is the k-th block of
+   * `batch_size * (state_size + observation_size)` values: its states (column-major,
+   * state_size x batch_size), then its observations.
+   * @param root the root stream of apply_batch() (not advanced).
+   * @param i the offspring's column in apply_batch().
+   * @param buffer the replay buffer.
+   * @param out drawn_size() values.
+   * @throws DimensionError when `out` has another size; ConfigError when the buffer is empty.
+   */
+  void draw_batches(const Rng& root, std::size_t i, const rl::ReplayBuffer<T>& buffer, std::span<T> out) const {
+    const auto& l = buffer.layout();
+    miqd::detail::check_size("PolicyGradient::draw_batches: output", out.size(),
+                             drawn_size(l.state_size, l.observation_size));
+    Rng rng = root.split(i);
+    rl::Batch<T> batch;
+    const std::size_t n = params_.batch_size;
+    T* at = out.data();
+    for (std::size_t k = 0; k < params_.steps; ++k) {
+      buffer.sample(batch, n, rng, rl::Fields::states | rl::Fields::observations);
+      at = std::copy_n(batch.states.data(), batch.states.size(), at);
+      at = std::copy_n(batch.observations.data(), batch.observations.size(), at);
+    }
+  }
+
+  /**
+   * @brief B offspring from batches drawn by draw_batches(): column i of `children` is the
+   * child apply_batch() gives for the offspring whose batches are column i of `drawn`, bit
+   * for bit (the same steps on the same values), on any number of threads.
+   * @param parents flat team vectors, one per column.
+   * @param children output, same shape; may be the same matrix as `parents`.
+   * @param critic the critic (read concurrently).
+   * @param drawn one column of drawn_size() values per offspring.
+   * @param pool the worker threads.
+   * @param target_descriptors d*_i per column, empty for a plain critic.
+   * @throws DimensionError when a size does not match the layout, the critic or `drawn`.
+   */
+  void apply_drawn_batch(const Eigen::Ref<const MatrixX<T>>& parents, Eigen::Ref<MatrixX<T>> children,
+                         const rl::TwinCritic<T>& critic, const Eigen::Ref<const MatrixX<T>>& drawn,
+                         parallel::ThreadPool& pool,
+                         const Eigen::Ref<const MatrixX<T>>& target_descriptors = MatrixX<T>()) {
+    check_shapes(parents, children, critic, target_descriptors);
+    const std::size_t S = critic.state_size(), O = shape_->observation_size();
+    if (critic.action_size() != shape_->action_size() || drawn.cols() != parents.cols() ||
+        static_cast<std::size_t>(drawn.rows()) != drawn_size(S, O)) {
+      throw DimensionError("PolicyGradient::apply_drawn_batch: drawn batches " + std::to_string(drawn.rows()) +
+                           "x" + std::to_string(drawn.cols()) + " must be " +
+                           std::to_string(drawn_size(S, O)) + " x " + std::to_string(parents.cols()) +
+                           ", and the critic's actions " + std::to_string(critic.action_size()) +
+                           " the team's " + std::to_string(shape_->action_size()));
+    }
+    while (workspaces_.size() < pool.num_threads()) {
+      workspaces_.push_back(std::make_unique<Workspace>(shape_, params_));
+    }
+    const auto n = static_cast<Eigen::Index>(params_.batch_size);
+    const auto s_size = static_cast<Eigen::Index>(S), o_size = static_cast<Eigen::Index>(O);
+    pool.parallel_for(static_cast<std::size_t>(parents.cols()), [&](std::size_t i, std::size_t worker) {
+      Workspace& ws = *workspaces_[worker];
+      const auto c = static_cast<Eigen::Index>(i);
+      const T* column = drawn.col(c).data();
+      ws.batch.states.resize(s_size, n);
+      ws.batch.observations.resize(o_size, n);
+      const auto p = static_cast<std::size_t>(parents.rows());
+      run_steps(ws, std::span<const T>(parents.col(c).data(), p), std::span<T>(children.col(c).data(), p), critic,
+                descriptor_of(target_descriptors, c), [&](std::size_t k) {
+                  const T* at = column + k * static_cast<std::size_t>(n * (s_size + o_size));
+                  ws.batch.states = ConstMatrixMap<T>(at, s_size, n);
+                  ws.batch.observations = ConstMatrixMap<T>(at + s_size * n, o_size, n);
+                });
+    });
+  }
+
  private:
   // Everything one offspring needs, reused from one offspring to the next; its actor views
   // `params` permanently.
@@ -257,6 +343,11 @@ class PolicyGradient {
                    const rl::ReplayBuffer<T>& buffer,
                    const Eigen::Ref<const MatrixX<T>>& descriptors) const {
     check(critic, buffer);
+    check_shapes(parents, children, critic, descriptors);
+  }
+
+  void check_shapes(const Eigen::Ref<const MatrixX<T>>& parents, const Eigen::Ref<MatrixX<T>>& children,
+                    const rl::TwinCritic<T>& critic, const Eigen::Ref<const MatrixX<T>>& descriptors) const {
     const auto p = static_cast<Eigen::Index>(shape_->num_parameters());
     if (parents.rows() != p || children.rows() != p || children.cols() != parents.cols()) {
       throw DimensionError("PolicyGradient::apply_batch: parents " +
@@ -289,17 +380,27 @@ class PolicyGradient {
     // Columns of a column-major matrix are contiguous.
     std::span<const T> parent(parents.col(c).data(), p);
     std::span<T> child(children.col(c).data(), p);
-    std::span<const T> d;
-    if (descriptors.size() != 0) {
-      d = std::span<const T>(descriptors.col(c).data(),
-                             static_cast<std::size_t>(descriptors.rows()));
-    }
-    run(ws, rng, parent, child, critic, buffer, d);
+    run(ws, rng, parent, child, critic, buffer, descriptor_of(descriptors, c));
+  }
+
+  static std::span<const T> descriptor_of(const Eigen::Ref<const MatrixX<T>>& descriptors, Eigen::Index c) {
+    if (descriptors.size() == 0) return {};
+    return std::span<const T>(descriptors.col(c).data(), static_cast<std::size_t>(descriptors.rows()));
   }
 
   void run(Workspace& ws, Rng& rng, std::span<const T> parent, std::span<T> child,
            const rl::TwinCritic<T>& critic, const rl::ReplayBuffer<T>& buffer,
            std::span<const T> d) {
+    run_steps(ws, parent, child, critic, d, [&](std::size_t) {
+      // The step reads s (the critic's input) and o (the actors'): only those are copied.
+      buffer.sample(ws.batch, params_.batch_size, rng, rl::Fields::states | rl::Fields::observations);
+    });
+  }
+
+  // The offspring's params().steps Adam steps; next_batch(k) puts step k's s and o in ws.batch.
+  template <class NextBatch>
+  void run_steps(Workspace& ws, std::span<const T> parent, std::span<T> child, const rl::TwinCritic<T>& critic,
+                 std::span<const T> d, NextBatch&& next_batch) {
     miqd::detail::check_size("PolicyGradient: parent", parent.size(), shape_->num_parameters());
     miqd::detail::check_size("PolicyGradient: child", child.size(), shape_->num_parameters());
     miqd::detail::check_size("PolicyGradient: target descriptor", d.size(),
@@ -319,8 +420,7 @@ class PolicyGradient {
     }
     std::span<T> theta(ws.params.data(), parent.size());
     for (std::size_t k = 0; k < params_.steps; ++k) {
-      // The step reads s (the critic's input) and o (the actors'): only those are copied.
-      buffer.sample(ws.batch, params_.batch_size, rng, rl::Fields::states | rl::Fields::observations);
+      next_batch(k);
       rl::detail::team_actor_step(ws.actor, *ws.qgrad, ws.batch, ws.conditioning, theta, ws.adam,
                                   ws.step, shape_->action_size());
     }
