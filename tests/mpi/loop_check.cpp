@@ -1,13 +1,15 @@
-// Run under mpirun with any number of processes: rank 0 runs MAP-Elites (MA), PGA-ME (MA)
-// and MIQD on CoopPoint twice, once evaluating on its own threads and once over every rank
+// Run under mpirun with any number of processes: rank 0 runs MAP-Elites (MA), PGA-ME (MA),
+// QD-PG (MA), DCG-ME (MA) and MIQD on CoopPoint twice, once evaluating on its own threads and once over every rank
 // (parallel::MpiEvaluator: the episodes and the policy-gradient offspring), and requires
 // the two saved states (archive, counters, critics, MINE, replay buffers) to be identical
 // bytes; the other ranks serve and check that they evaluated their share of the teams and
 // computed their share of the offspring.
 #include <miqd/algorithm/apportion.hpp>
+#include <miqd/algorithm/dcg_map_elites.hpp>
 #include <miqd/algorithm/map_elites.hpp>
 #include <miqd/algorithm/miqd.hpp>
 #include <miqd/algorithm/pga_map_elites.hpp>
+#include <miqd/algorithm/qd_pg.hpp>
 #include <miqd/archive/grid.hpp>
 #include <miqd/env/coop_point.hpp>
 #include <miqd/parallel/mpi_evaluator.hpp>
@@ -57,19 +59,47 @@ miqd::algorithm::MiqdEmitterParams small_miqd() {
   return mi;
 }
 
-// Policy-gradient offspring per iteration: the gradient emitter's count of the batch
-// (apportioned by share), less PGA-ME's injected greedy actor (MIQD injects none).
-std::size_t pga_offspring() {
-  const auto emitters = miqd::algorithm::pga_me_emitters(small_pg());
-  const double shares[2] = {std::get<0>(emitters).share(), std::get<1>(emitters).share()};
-  return miqd::algorithm::apportion(kBatch, shares)[1] - 1;
+miqd::algorithm::DcgEmitterParams small_dcg() {
+  miqd::algorithm::DcgEmitterParams dcg;
+  dcg.critic_steps = 10;
+  dcg.matd3.batch_size = 32;
+  dcg.matd3.critic.hidden_sizes = {32, 32};
+  dcg.policy_gradient.steps = 5;
+  dcg.policy_gradient.batch_size = 32;
+  return dcg;
 }
-std::size_t miqd_offspring() {
-  const auto emitters = miqd::algorithm::miqd_emitters(small_miqd());
-  const double shares[3] = {std::get<0>(emitters).share(), std::get<1>(emitters).share(),
-                            std::get<2>(emitters).share()};
-  return miqd::algorithm::apportion(kBatch, shares)[1];
+
+// QD-PG's emitters with QDax's shares on small_pg()'s networks.
+auto small_qd_pg() {
+  auto quality = small_pg(), diversity = small_pg();
+  quality.share = 0.34;
+  diversity.share = 0.33;
+  return miqd::algorithm::qd_pg_emitters(quality, diversity);
 }
+
+// Each gradient emitter's columns of the batch (apportioned by the loop from the shares).
+template <class Emitters>
+std::vector<std::size_t> columns(const Emitters& emitters) {
+  std::vector<double> shares;
+  std::apply([&](const auto&... e) { (shares.push_back(e.share()), ...); }, emitters);
+  return miqd::algorithm::apportion(kBatch, shares);
+}
+
+// The policy-gradient offspring of each call of MpiEvaluator::policy_gradient in an
+// iteration: each gradient emitter's columns less its injected actors (PGA-ME's and
+// QD-PG's quality emitter: the greedy actor; DCG-ME: its injection share; the diversity
+// emitter and MIQD: none).
+std::vector<std::size_t> pga_offspring() { return {columns(miqd::algorithm::pga_me_emitters(small_pg()))[1] - 1}; }
+std::vector<std::size_t> qd_pg_offspring() {
+  const auto c = columns(small_qd_pg());
+  return {c[0] - 1, c[1]};
+}
+std::vector<std::size_t> dcg_offspring() {
+  const std::size_t c = columns(miqd::algorithm::dcg_me_emitters(small_dcg()))[1];
+  const double parts[2] = {1.0 - small_dcg().injection_share, small_dcg().injection_share};
+  return {c - miqd::algorithm::apportion(c, parts)[1]};
+}
+std::vector<std::size_t> miqd_offspring() { return {columns(miqd::algorithm::miqd_emitters(small_miqd()))[1]}; }
 
 template <class Algo>
 std::string run(Algo algo) {
@@ -97,8 +127,10 @@ bool same_over_mpi(const char* name, std::uint64_t seed, MakeEmitters make_emitt
 int main(int argc, char** argv) {
   try {
     miqd::parallel::MpiSession mpi(argc, argv);
-    // Each loop's evaluator releases the workers when it goes: MAP-Elites, PGA-ME, MIQD.
-    const std::size_t offspring_per_iteration[] = {0, pga_offspring(), miqd_offspring()};
+    // Each loop's evaluator releases the workers when it goes; the offspring of each
+    // loop's policy-gradient calls per iteration, in loop order:
+    const std::vector<std::size_t> offspring_per_iteration[] = {
+        {}, pga_offspring(), qd_pg_offspring(), dcg_offspring(), miqd_offspring()};
     if (mpi.rank() != 0) {
       auto share = [&](std::size_t n) {
         const auto [first, end] = miqd::parallel::mpi_share(n, mpi.rank(), mpi.size());
@@ -107,8 +139,9 @@ int main(int argc, char** argv) {
       // Each loop evaluates the initial teams and kIterations batches; this rank's share:
       const std::size_t teams = share(kInitTeams) + kIterations * share(kBatch);
       bool ok = true;
-      for (const std::size_t per_iteration : offspring_per_iteration) {
-        const std::size_t offspring = kIterations * share(per_iteration);
+      for (const auto& calls : offspring_per_iteration) {
+        std::size_t offspring = 0;
+        for (const std::size_t n : calls) offspring += kIterations * share(n);
         const miqd::parallel::MpiServed served = Mpi::serve(Env{}, 1);
         std::printf("rank %d evaluated %zu teams (its share: %zu) and computed %zu offspring (its share: %zu)\n",
                     mpi.rank(), served.teams, teams, served.offspring, offspring);
@@ -118,9 +151,12 @@ int main(int argc, char** argv) {
     }
     std::printf("%d process(es)\n", mpi.size());
     using namespace miqd::algorithm;
+    using Grid = miqd::archive::Grid;
     bool ok = same_over_mpi<MapElitesParts<Env>>("MAP-Elites (MA)", 1, [] { return std::tuple<GaEmitter>(); });
     ok = same_over_mpi<PgaMapElitesParts<Env>>("PGA-ME (MA)", 2, [] { return pga_me_emitters(small_pg()); }) && ok;
-    ok = same_over_mpi<MiqdParts<Env, miqd::archive::Grid>>("MIQD", 3, [] { return miqd_emitters(small_miqd()); }) && ok;
+    ok = same_over_mpi<QdPgParts<Env, Grid>>("QD-PG (MA)", 4, [] { return small_qd_pg(); }) && ok;
+    ok = same_over_mpi<DcgMapElitesParts<Env, Grid>>("DCG-ME (MA)", 5, [] { return dcg_me_emitters(small_dcg()); }) && ok;
+    ok = same_over_mpi<MiqdParts<Env, Grid>>("MIQD", 3, [] { return miqd_emitters(small_miqd()); }) && ok;
     return ok ? 0 : 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "mpi_loop_check: %s\n", e.what());
