@@ -70,7 +70,7 @@ TEST_CASE("Adam<float>: every step is the documented formula with exact square r
   // correctly rounded on every processor. Eigen's vectorised float sqrt would differ in the
   // last bits (an rsqrt estimate), and from one CPU to another: that broke reproducibility
   // across machines.
-  const std::size_t n = 1003;  // many packets and a tail
+  const std::size_t n = 2500;  // several of the step's 1024-value blocks, packets and a tail
   miqd::Rng rng(miqd::test::seed());
   const miqd::nn::AdamParams params{.lr = 3e-4, .beta1 = 0.9, .beta2 = 0.999, .eps = 1e-8};
   miqd::nn::Adam<float> adam(n, params);

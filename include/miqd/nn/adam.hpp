@@ -4,11 +4,17 @@
  */
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <span>
 #include <string>
+#include <type_traits>
+
+#if defined(__SSE2__)
+#include <immintrin.h>
+#endif
 
 #include <Eigen/Core>
 
@@ -58,7 +64,8 @@ class Adam {
   explicit Adam(std::size_t size, AdamParams params = {})
       : params_(validated(params)),
         m_(VectorX<T>::Zero(static_cast<Eigen::Index>(size))),
-        v_(VectorX<T>::Zero(static_cast<Eigen::Index>(size))) {}
+        v_(VectorX<T>::Zero(static_cast<Eigen::Index>(size))),
+        root_(std::min(kBlock, static_cast<Eigen::Index>(size))) {}
 
   /**
    * @brief One Adam update of `theta` along `grad`; allocates nothing.
@@ -71,24 +78,36 @@ class Adam {
     miqd::detail::check_size("Adam::step: gradient", grad.size(), size());
     ++t_;
     const auto n = static_cast<Eigen::Index>(size());
-    VectorMap<T> p(theta.data(), n);
-    ConstVectorMap<T> g(grad.data(), n);
     const auto b1 = static_cast<T>(params_.beta1), b2 = static_cast<T>(params_.beta2);
-    m_ = b1 * m_ + (T(1) - b1) * g;
-    v_ = b2 * v_ + (T(1) - b2) * g.cwiseAbs2();
     // Bias corrections in double: 1 - beta^t loses precision in float for small t.
     const double c1 = 1.0 - std::pow(params_.beta1, static_cast<double>(t_));
     const double c2 = 1.0 - std::pow(params_.beta2, static_cast<double>(t_));
     const auto step_size = static_cast<T>(params_.lr / c1);
     const auto inv_sqrt_c2 = static_cast<T>(1.0 / std::sqrt(c2));
     const auto eps = static_cast<T>(params_.eps);
-    // Exact square roots. Eigen's vectorised float sqrt (under EIGEN_FAST_MATH, its
-    // default) is the CPU's rsqrt estimate refined once, whose last bits differ between
-    // processors, so training (and every archive after it) differed from one machine to
-    // the next. A float's square root taken in double and rounded back is the correctly
-    // rounded float square root, and stays vectorised.
-    p.array() -= step_size * m_.array() /
-                 (v_.array().template cast<double>().sqrt().template cast<T>() * inv_sqrt_c2 + eps);
+    if constexpr (std::is_same_v<T, float>) {
+      // Block by block, so that the four passes over a block (m, v, sqrt v, theta) find it
+      // in the L1 cache: one pass over memory instead of four. Every element sees the same
+      // operations in the same order as in one pass over the whole vector.
+      for (Eigen::Index first = 0; first < n; first += kBlock) {
+        const Eigen::Index len = std::min(kBlock, n - first);
+        auto m = m_.segment(first, len);
+        auto v = v_.segment(first, len);
+        const ConstVectorMap<T> g(grad.data() + first, len);
+        m = b1 * m + (T(1) - b1) * g;
+        v = b2 * v + (T(1) - b2) * g.cwiseAbs2();
+        exact_sqrt(v.data(), root_.data(), len);
+        VectorMap<T>(theta.data() + first, len).array() -=
+            step_size * m.array() / (root_.head(len).array() * inv_sqrt_c2 + eps);
+      }
+    } else {
+      // Eigen's vectorised double sqrt is the exact instruction.
+      VectorMap<T> p(theta.data(), n);
+      const ConstVectorMap<T> g(grad.data(), n);
+      m_ = b1 * m_ + (T(1) - b1) * g;
+      v_ = b2 * v_ + (T(1) - b2) * g.cwiseAbs2();
+      p.array() -= step_size * m_.array() / (v_.array().sqrt() * inv_sqrt_c2 + eps);
+    }
   }
 
   /// @brief As step(span, span) with an Eigen gradient (e.g. the buffer backward() filled).
@@ -148,6 +167,27 @@ class Adam {
   }
 
  private:
+  static constexpr Eigen::Index kBlock = 1024;  // 4 KB of floats per vector: 20 KB in all
+
+  // out[i] = sqrt(in[i]) for floats, correctly rounded. IEEE 754 requires the square root
+  // to be correctly rounded, so the processors' sqrt instructions agree to the last bit;
+  // Eigen's vectorised float sqrt (under EIGEN_FAST_MATH, its default) is instead the
+  // rsqrt estimate refined once, whose last bits differ between processors, and training
+  // (and every archive after it) would differ from one machine to the next. (Taking it in
+  // double and rounding back gives the same bits, but Eigen 3.4 does not vectorise the
+  // casts: Adam then ran at a quarter of this speed.)
+  static void exact_sqrt(const float* in, float* out, Eigen::Index n) {
+    Eigen::Index i = 0;
+#if defined(__AVX512F__)
+    for (; i + 16 <= n; i += 16) _mm512_storeu_ps(out + i, _mm512_sqrt_ps(_mm512_loadu_ps(in + i)));
+#elif defined(__AVX__)
+    for (; i + 8 <= n; i += 8) _mm256_storeu_ps(out + i, _mm256_sqrt_ps(_mm256_loadu_ps(in + i)));
+#elif defined(__SSE2__)
+    for (; i + 4 <= n; i += 4) _mm_storeu_ps(out + i, _mm_sqrt_ps(_mm_loadu_ps(in + i)));
+#endif
+    for (; i < n; ++i) out[i] = std::sqrt(in[i]);
+  }
+
   static AdamParams validated(AdamParams p) {
     auto bad = [](const std::string& what) { throw ConfigError("Adam: " + what); };
     if (!(p.lr > 0) || !std::isfinite(p.lr)) bad("lr must be positive, got " + std::to_string(p.lr));
@@ -159,6 +199,7 @@ class Adam {
 
   AdamParams params_;
   VectorX<T> m_, v_;
+  VectorX<T> root_;  // sqrt(v) of one block (float): scratch, not state
   std::uint64_t t_ = 0;
 };
 
