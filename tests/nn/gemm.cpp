@@ -4,7 +4,9 @@
 
 #include <Eigen/Core>
 
+#include <algorithm>
 #include <cmath>
+#include <type_traits>
 
 namespace {
 
@@ -93,3 +95,111 @@ TEST_CASE("GemmPlan<float>: the packed kernel, where the build has it, agrees wi
   CHECK(ours == reference);
 #endif
 }
+
+namespace {
+
+using miqd::nn::detail::Epilogue;
+
+// A bias, then a ReLU or a gate, fused into the product, against the passes it replaces
+// (C = bias; C += op(A) op(B); C = max(C, 0) or C = gate > 0 ? C : 0): the same bits.
+template <bool Packed, Op OpA, Op OpB>
+void check_epilogue_matches_passes() {
+  GemmPlan<float, Packed> fused, passes;
+  for (int m : {6, 31, 32, 33, 64, 256, 300}) {
+    for (int n : {1, 5, 12, 13, 256}) {
+      for (int k : {0, 1, 15, 25, 256, 257, 600}) {
+        CAPTURE(m);
+        CAPTURE(n);
+        CAPTURE(k);
+        const Matf a = OpA == Op::plain ? Matf::Random(m, k) : Matf::Random(k, m);
+        const Matf b = OpB == Op::plain ? Matf::Random(k, n) : Matf::Random(n, k);
+        const Eigen::VectorXf bias = Eigen::VectorXf::Random(m);
+        Matf gate = Matf::Random(m, n);
+        gate(0, 0) = 0.0f;  // a zero output is not "> 0": its gradient is cut
+        Matf expected(m, n), ours = Matf::Random(m, n);
+        // Bias and ReLU (a layer's forward).
+        expected.colwise() = bias;
+        passes.template run<OpA, OpB>(a.data(), a.rows(), a.cols(), b.data(), b.rows(), b.cols(), expected, true);
+        expected = expected.cwiseMax(0.0f);
+        Epilogue<float> forward;
+        forward.bias = bias.data();
+        forward.relu = true;
+        fused.template run<OpA, OpB>(a.data(), a.rows(), a.cols(), b.data(), b.rows(), b.cols(), ours, false,
+                                     forward);
+        CHECK(ours == expected);
+        if (m * n >= 30) CHECK((ours.array() == 0.0f).any());  // the ReLU did cut
+        // Gate (a ReLU layer's input gradient).
+        passes.template run<OpA, OpB>(a.data(), a.rows(), a.cols(), b.data(), b.rows(), b.cols(), expected, false);
+        expected = (gate.array() > 0.0f).select(expected, 0.0f);
+        Epilogue<float> backward;
+        backward.gate = gate.data();
+        ours.setRandom();
+        fused.template run<OpA, OpB>(a.data(), a.rows(), a.cols(), b.data(), b.rows(), b.cols(), ours, false,
+                                     backward);
+        CHECK(ours == expected);
+      }
+    }
+  }
+}
+
+}  // namespace
+
+TEST_CASE("GemmPlan<float>: a fused bias, ReLU or gate gives the bits of the separate passes") {
+  check_epilogue_matches_passes<true, Op::plain, Op::plain>();
+  check_epilogue_matches_passes<true, Op::transposed, Op::plain>();
+  check_epilogue_matches_passes<true, Op::plain, Op::transposed>();
+  check_epilogue_matches_passes<false, Op::plain, Op::plain>();
+  check_epilogue_matches_passes<false, Op::transposed, Op::plain>();
+}
+
+#if MIQD_NN_GEMM_KERNEL
+TEST_CASE("PackedGemm: each entry is a chain of fused multiply-adds in ascending k, block by block") {
+  // The kernel's arithmetic written out element by element: within each block of kc values
+  // of k, acc = fma(a_ip, b_pj, acc) from acc = 0 in ascending p, and the blocks added to C
+  // in ascending order. Any slip in the packing (a transposed tile, a padded row, a panel
+  // narrower than nr) moves a value and fails the equality.
+  using miqd::nn::detail::KernelOp;
+  using miqd::nn::detail::PackedGemm;
+  auto run_case = [](auto opa, auto opb, int m, int n, int k, int pad, bool accumulate) {
+    constexpr KernelOp ka = decltype(opa)::value, kb = decltype(opb)::value;
+    CAPTURE(m);
+    CAPTURE(n);
+    CAPTURE(k);
+    CAPTURE(pad);
+    // Leading dimensions larger than the operands (views into bigger buffers).
+    const int lda = (ka == KernelOp::plain ? m : k) + pad, ldb = (kb == KernelOp::plain ? k : n) + pad;
+    const Matf a = Matf::Random(lda, ka == KernelOp::plain ? k : m);
+    const Matf b = Matf::Random(ldb, kb == KernelOp::plain ? n : k);
+    auto at = [&](int i, int p) { return ka == KernelOp::plain ? a(i, p) : a(p, i); };
+    auto bt = [&](int p, int j) { return kb == KernelOp::plain ? b(p, j) : b(j, p); };
+    const Matf before = Matf::Random(m + pad, n);
+    Matf ours = before, expected = before;
+    PackedGemm gemm;
+    gemm.run<ka, kb>(a.data(), lda, b.data(), ldb, ours.data(), ours.rows(), m, n, k, accumulate);
+    for (int j = 0; j < n; ++j) {
+      for (int i = 0; i < m; ++i) {
+        for (int p0 = 0; p0 < k; p0 += PackedGemm::kc) {
+          float acc = 0.0f;
+          for (int p = p0; p < std::min(k, p0 + PackedGemm::kc); ++p) acc = std::fma(at(i, p), bt(p, j), acc);
+          expected(i, j) = p0 == 0 && !accumulate ? acc : expected(i, j) + acc;
+        }
+      }
+    }
+    CHECK(ours == expected);  // rows m .. m + pad untouched as well
+  };
+  using P = std::integral_constant<KernelOp, KernelOp::plain>;
+  using T = std::integral_constant<KernelOp, KernelOp::transposed>;
+  for (int m : {32, 33, 47, 64, 100}) {
+    for (int n : {4, 12, 13, 30}) {
+      for (int k : {16, 17, 31, 256, 300}) {
+        for (int pad : {0, 3}) {
+          run_case(P{}, P{}, m, n, k, pad, false);
+          run_case(T{}, P{}, m, n, k, pad, pad > 0);
+          run_case(P{}, T{}, m, n, k, pad, false);
+          run_case(T{}, T{}, m, n, k, pad, pad == 0);
+        }
+      }
+    }
+  }
+}
+#endif

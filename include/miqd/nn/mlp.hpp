@@ -179,13 +179,16 @@ class BasicMlp {
     act(0) = x;
     for (std::size_t l = 0; l < layout_.num_layers(); ++l) {
       auto out = act(l + 1);
-      // Start from the bias and accumulate W A onto it: one pass over the output fewer
-      // than zeroing, multiplying and then adding the bias.
-      out.colwise() = bias(l);
+      // Bias + W A, with a ReLU applied as the product stores each block (the packed
+      // kernel; see detail::Epilogue), so the output is written once.
+      const Activation activation = layout_.activation(l);
+      detail::Epilogue<T> epilogue;
+      epilogue.bias = params_ + layout_.bias_offset(l);
+      epilogue.relu = activation == Activation::relu;
       ws_.gemm_forward[l].template run<detail::Op::plain, detail::Op::plain>(
           weight_data(l), out.rows(), act(l).rows(), ws_.acts[l].data(), act(l).rows(),
-          out.cols(), out, true);
-      detail::activate(layout_.activation(l), out);
+          out.cols(), out, false, epilogue);
+      if (activation == Activation::tanh) detail::activate(activation, out);
     }
     return ConstMatrixMap<T>(ws_.acts.back().data(), static_cast<Eigen::Index>(output_size()),
                              x.cols());
@@ -357,9 +360,13 @@ class BasicMlp {
       // dL/dA = W^T G, then through the previous layer's activation.
       if (l > 0) {
         MatrixMap<T> gp(other, in, batch);
+        // Through the ReLU's derivative as the product stores (see detail::Epilogue).
+        const Activation below = layout_.activation(l - 1);
+        detail::Epilogue<T> epilogue;
+        if (below == Activation::relu) epilogue.gate = ws_.acts[l].data();
         ws_.gemm_input[l].template run<detail::Op::transposed, detail::Op::plain>(
-            weight_data(l), out, in, cur, out, batch, gp, false);
-        detail::activate_backward(layout_.activation(l - 1), act(l), gp);
+            weight_data(l), out, in, cur, out, batch, gp, false, epilogue);
+        if (below != Activation::relu) detail::activate_backward(below, act(l), gp);
         std::swap(cur, other);
       } else if (dx != nullptr) {
         ws_.gemm_input[0].template run<detail::Op::transposed, detail::Op::plain>(

@@ -87,15 +87,16 @@ class GemmPlan {
   /**
    * C = op(A) * op(B) (accumulate: C += ...), all column-major with unit inner stride.
    * A is `a_rows x a_cols` in memory (leading dimension a_rows), likewise B; C is m x n.
+   * `epilogue` adds a bias first (C = bias + op(A) op(B), whatever `accumulate` says) and
+   * applies a ReLU or a gate last; the packed kernel does it while storing each block, the
+   * other paths in passes of their own, with the same operations.
    */
   template <Op OpA, Op OpB, class DC>
   void run(const T* a, Eigen::Index a_rows, Eigen::Index a_cols, const T* b, Eigen::Index b_rows,
-           Eigen::Index b_cols, Eigen::MatrixBase<DC>& c, bool accumulate) {
-    using ConstMap = Eigen::Map<const Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>>;
+           Eigen::Index b_cols, Eigen::MatrixBase<DC>& c, bool accumulate, const Epilogue<T>& epilogue = {}) {
     const Eigen::Index m = OpA == Op::plain ? a_rows : a_cols;
     const Eigen::Index k = OpA == Op::plain ? a_cols : a_rows;
     const Eigen::Index n = OpB == Op::plain ? b_cols : b_rows;
-    ConstMap ma(a, a_rows, a_cols), mb(b, b_rows, b_cols);
 #if MIQD_NN_GEMM_KERNEL
     // Single precision on AVX-512, wide enough outputs: the packed kernel (gemm_kernel.hpp).
     if constexpr (UsePackedKernel && std::is_same_v<T, float>) {
@@ -103,11 +104,33 @@ class GemmPlan {
         constexpr auto ka = OpA == Op::plain ? KernelOp::plain : KernelOp::transposed;
         constexpr auto kb = OpB == Op::plain ? KernelOp::plain : KernelOp::transposed;
         packed_.template run<ka, kb>(a, a_rows, b, b_rows, c.derived().data(), c.derived().outerStride(),
-                                     static_cast<int>(m), static_cast<int>(n), static_cast<int>(k), accumulate);
+                                     static_cast<int>(m), static_cast<int>(n), static_cast<int>(k), accumulate,
+                                     epilogue);
         return;
       }
     }
 #endif
+    if (epilogue.bias != nullptr) {
+      c.colwise() = Eigen::Map<const Eigen::Matrix<T, Eigen::Dynamic, 1>>(epilogue.bias, m);
+      accumulate = true;
+    }
+    product<OpA, OpB>(a, a_rows, a_cols, b, b_rows, b_cols, c, accumulate, m, n, k);
+    if (epilogue.relu) c = c.cwiseMax(T(0));
+    if (epilogue.gate != nullptr) {
+      const Eigen::Map<const Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>, 0, Eigen::OuterStride<>> gate(
+          epilogue.gate, m, n, Eigen::OuterStride<>(c.derived().outerStride()));
+      c = (gate.array() > T(0)).select(c, T(0));
+    }
+  }
+
+ private:
+  // C (+)= op(A) op(B) by Eigen's kernel, with this plan's buffers where Eigen allows.
+  template <Op OpA, Op OpB, class DC>
+  void product(const T* a, Eigen::Index a_rows, Eigen::Index a_cols, const T* b, Eigen::Index b_rows,
+               Eigen::Index b_cols, Eigen::MatrixBase<DC>& c, bool accumulate, Eigen::Index m, Eigen::Index n,
+               Eigen::Index k) {
+    using ConstMap = Eigen::Map<const Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>>;
+    ConstMap ma(a, a_rows, a_cols), mb(b, b_rows, b_cols);
 #if MIQD_NN_GEMM_PLAN
     // Eigen's product turns into a matrix-vector or coefficient-wise product below these
     // sizes; there it allocates nothing, so the plain expression is used.
@@ -123,6 +146,8 @@ class GemmPlan {
               T(1), *blocking_, nullptr);
       return;
     }
+#else
+    (void)m, (void)n, (void)k;
 #endif
     auto assign = [&](const auto& lhs, const auto& rhs) {
       if (accumulate) {
@@ -142,7 +167,6 @@ class GemmPlan {
     }
   }
 
- private:
 #if MIQD_NN_GEMM_PLAN
   using Blocking = Eigen::internal::gemm_blocking_space<Eigen::ColMajor, T, T, Eigen::Dynamic,
                                                         Eigen::Dynamic, Eigen::Dynamic>;

@@ -16,6 +16,13 @@
  * panel by one B panel, from L1 and L2. The sum over k runs in ascending order within a
  * block, and blocks are added to C in ascending order, so the result depends on the shapes
  * alone (not on threads or alignment).
+ *
+ * Packing moves whole vectors: the operands whose panels cut across their storage order
+ * (op(B) plain, op(A) transposed: the layers' forward inputs and the weights of an input
+ * gradient) go through 16 x 16 in-register transposes rather than one float at a time,
+ * which had been 8-9 % of a MIQD iteration. A layer's bias and ReLU, and the ReLU's
+ * derivative on the way back, are applied as each block is stored (Epilogue), which saves
+ * the passes over the output they took on their own.
  */
 #pragma once
 
@@ -36,10 +43,30 @@
 
 namespace miqd::nn::detail {
 
+/**
+ * What the product does with C besides the sum: a layer's bias and activation, so that
+ * they are applied while each block of C is in registers instead of in passes of their own
+ * over the whole output. Each is the same floating-point operation as the separate pass it
+ * replaces, so the bits are those of the unfused sequence.
+ */
+template <class T>
+struct Epilogue {
+  /// m values, or nullptr: C = bias + op(A) op(B) (as if C had been set to the bias and
+  /// the product accumulated onto it).
+  const T* bias = nullptr;
+  /// C = max(0, C) at the end (Eigen's cwiseMax(0) with its operand order, which keeps a
+  /// NaN).
+  bool relu = false;
+  /// m x n with C's leading dimension, or nullptr: C = gate > 0 ? C : 0 at the end (the
+  /// ReLU's derivative, read from the layer's output).
+  const T* gate = nullptr;
+};
+
 #if MIQD_NN_GEMM_KERNEL
 
 /// Whether an operand is read as stored (column-major) or transposed.
 enum class KernelOp { plain, transposed };
+
 
 class PackedGemm {
  public:
@@ -70,11 +97,20 @@ class PackedGemm {
    */
   template <KernelOp OpA, KernelOp OpB>
   void run(const float* a, std::ptrdiff_t lda, const float* b, std::ptrdiff_t ldb, float* c, std::ptrdiff_t ldc,
-           int m, int n, int k, bool accumulate) {
+           int m, int n, int k, bool accumulate, const Epilogue<float>& epilogue = {}) {
     reserve(m, n, k);
     if (k == 0) {
-      if (!accumulate) {
-        for (int j = 0; j < n; ++j) std::fill(c + j * ldc, c + j * ldc + m, 0.0f);
+      for (int j = 0; j < n; ++j) {
+        float* cj = c + j * ldc;
+        if (epilogue.bias != nullptr) {
+          std::copy(epilogue.bias, epilogue.bias + m, cj);
+        } else if (!accumulate) {
+          std::fill(cj, cj + m, 0.0f);
+        }
+        for (int i = 0; i < m; ++i) {
+          if (epilogue.relu) cj[i] = std::max(cj[i], 0.0f);
+          if (epilogue.gate != nullptr && !(epilogue.gate[j * ldc + i] > 0.0f)) cj[i] = 0.0f;
+        }
       }
       return;
     }
@@ -82,7 +118,10 @@ class PackedGemm {
     for (int p0 = 0; p0 < k; p0 += kc) {
       const int depth = std::min(kc, k - p0);
       for (int q = 0; q < panels_b; ++q) pack_b<OpB>(b, ldb, p0, depth, q * nr, std::min(nr, n - q * nr), q);
-      const bool overwrite = p0 == 0 && !accumulate;
+      Store store;
+      store.overwrite = p0 == 0 && !accumulate && epilogue.bias == nullptr;
+      const bool first = p0 == 0, last = p0 + depth == k;
+      store.relu = last && epilogue.relu;
       for (int i0 = 0; i0 < m; i0 += mc) {
         const int rows = std::min(mc, m - i0);
         const int panels_a = (rows + mr - 1) / mr;
@@ -94,13 +133,12 @@ class PackedGemm {
           const float* bq = b_.data() + static_cast<std::size_t>(q) * nr * depth;
           for (int r = 0; r < panels_a; ++r) {
             const int row = i0 + r * mr, height = std::min(mr, m - row);
-            const __mmask16 low = height >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << height) - 1u);
-            const __mmask16 high = height >= 32   ? __mmask16(0xFFFF)
-                                   : height <= 16 ? __mmask16(0)
-                                                  : __mmask16((1u << (height - 16)) - 1u);
+            const __mmask16 low = rows_mask(height), high = rows_mask(height - 16);
+            store.bias = first && epilogue.bias != nullptr ? epilogue.bias + row : nullptr;
+            store.gate = last && epilogue.gate != nullptr ? epilogue.gate + j0 * ldc + row : nullptr;
             micro_kernels()[static_cast<std::size_t>(width - 1)](
                 depth, a_.data() + static_cast<std::size_t>(r) * mr * depth, bq, c + j0 * ldc + row, ldc, low, high,
-                overwrite);
+                store);
           }
         }
       }
@@ -114,19 +152,20 @@ class PackedGemm {
   void pack_a(const float* a, std::ptrdiff_t lda, int p0, int depth, int row0, int height, int r) {
     float* dst = a_.data() + static_cast<std::size_t>(r) * mr * depth;
     if constexpr (OpA == KernelOp::plain) {
+      const __mmask16 low = rows_mask(height), high = rows_mask(height - 16);
       for (int p = 0; p < depth; ++p) {
         const float* src = a + (p0 + p) * lda + row0;
-        float* out = dst + p * mr;
-        std::copy(src, src + height, out);
-        std::fill(out + height, out + mr, 0.0f);
+        _mm512_store_ps(dst + p * mr, _mm512_maskz_loadu_ps(low, src));
+        _mm512_store_ps(dst + p * mr + 16, _mm512_maskz_loadu_ps(high, src + 16));
       }
     } else {
-      for (int i = 0; i < height; ++i) {
-        const float* src = a + (row0 + i) * lda + p0;
-        for (int p = 0; p < depth; ++p) dst[p * mr + i] = src[p];
-      }
-      for (int i = height; i < mr; ++i) {
-        for (int p = 0; p < depth; ++p) dst[p * mr + i] = 0.0f;
+      // The panel's rows are columns of the stored matrix: 16 x 16 tiles through registers.
+      for (int half = 0; half < 2; ++half) {
+        const int rows = std::clamp(height - 16 * half, 0, 16);
+        for (int p = 0; p < depth; p += 16) {
+          transpose_tile(a + (row0 + 16 * half) * lda + p0 + p, lda, rows, std::min(16, depth - p),
+                         dst + p * mr + 16 * half, mr, 0xFFFF, true);
+        }
       }
     }
   }
@@ -135,23 +174,90 @@ class PackedGemm {
   template <KernelOp OpB>
   void pack_b(const float* b, std::ptrdiff_t ldb, int p0, int depth, int col0, int width, int q) {
     float* dst = b_.data() + static_cast<std::size_t>(q) * nr * depth;
+    const __mmask16 cols = rows_mask(width);
     if constexpr (OpB == KernelOp::plain) {
-      for (int j = 0; j < width; ++j) {
-        const float* src = b + (col0 + j) * ldb + p0;
-        for (int p = 0; p < depth; ++p) dst[p * width + j] = src[p];
+      // The panel's k-major rows are rows of the stored (column-major) matrix: tiles of
+      // `width` columns by 16 values of k through registers.
+      for (int p = 0; p < depth; p += 16) {
+        transpose_tile(b + col0 * ldb + p0 + p, ldb, width, std::min(16, depth - p), dst + p * width, width, cols,
+                       false);
       }
     } else {
       for (int p = 0; p < depth; ++p) {
-        const float* src = b + (p0 + p) * ldb + col0;
-        std::copy(src, src + width, dst + p * width);
+        _mm512_mask_storeu_ps(dst + p * width, cols, _mm512_maskz_loadu_ps(cols, b + (p0 + p) * ldb + col0));
       }
     }
   }
 
+  // The first `count` (0 to 16) lanes set.
+  static __mmask16 rows_mask(int count) noexcept {
+    return count >= 16 ? __mmask16(0xFFFF) : count <= 0 ? __mmask16(0) : __mmask16((1u << count) - 1u);
+  }
+
+  // Writes the transpose of a `vectors` x `length` tile (vector v: `length` <= 16
+  // consecutive floats at src + v * ld; missing vectors read as zeros) as `length` rows of
+  // the vectors' values, row p at dst + p * dst_stride under `lanes` (aligned stores when
+  // `aligned`).
+  static void transpose_tile(const float* src, std::ptrdiff_t ld, int vectors, int length, float* dst,
+                             std::ptrdiff_t dst_stride, __mmask16 lanes, bool aligned) {
+    const __mmask16 along = rows_mask(length);
+    __m512 r[16];
+    for (int v = 0; v < 16; ++v) r[v] = v < vectors ? _mm512_maskz_loadu_ps(along, src + v * ld) : _mm512_setzero_ps();
+    transpose16(r);
+    for (int p = 0; p < length; ++p) {
+      if (aligned) {
+        _mm512_store_ps(dst + p * dst_stride, r[p]);
+      } else {
+        _mm512_mask_storeu_ps(dst + p * dst_stride, lanes, r[p]);
+      }
+    }
+  }
+
+  // In-register transpose of 16 vectors of 16 floats: afterwards r[i][j] is the old r[j][i].
+  // The zero-masked forms with every lane selected are the plain shuffles: GCC 12's plain
+  // intrinsics merge into an undefined register and trip its -Wuninitialized.
+  static void transpose16(__m512 (&r)[16]) {
+    constexpr __mmask16 all = 0xFFFF;
+    constexpr __mmask8 all_pd = 0xFF;
+    __m512 t[16];
+    for (int i = 0; i < 16; i += 2) {  // pairs of rows, interleaved within 128-bit lanes
+      t[i] = _mm512_maskz_unpacklo_ps(all, r[i], r[i + 1]);
+      t[i + 1] = _mm512_maskz_unpackhi_ps(all, r[i], r[i + 1]);
+    }
+    __m512 u[16];
+    for (int i = 0; i < 16; i += 4) {  // u[i + e], lane L: rows i .. i+3 at column 4L + e
+      const __m512d t0 = _mm512_castps_pd(t[i]), t1 = _mm512_castps_pd(t[i + 1]);
+      const __m512d t2 = _mm512_castps_pd(t[i + 2]), t3 = _mm512_castps_pd(t[i + 3]);
+      u[i] = _mm512_castpd_ps(_mm512_maskz_unpacklo_pd(all_pd, t0, t2));
+      u[i + 1] = _mm512_castpd_ps(_mm512_maskz_unpackhi_pd(all_pd, t0, t2));
+      u[i + 2] = _mm512_castpd_ps(_mm512_maskz_unpacklo_pd(all_pd, t1, t3));
+      u[i + 3] = _mm512_castpd_ps(_mm512_maskz_unpackhi_pd(all_pd, t1, t3));
+    }
+    for (int e = 0; e < 4; ++e) {  // gather lane L of u[e], u[4 + e], u[8 + e], u[12 + e]
+      const __m512 v0 = _mm512_maskz_shuffle_f32x4(all, u[e], u[4 + e], 0x88);
+      const __m512 v1 = _mm512_maskz_shuffle_f32x4(all, u[e], u[4 + e], 0xdd);
+      const __m512 v2 = _mm512_maskz_shuffle_f32x4(all, u[8 + e], u[12 + e], 0x88);
+      const __m512 v3 = _mm512_maskz_shuffle_f32x4(all, u[8 + e], u[12 + e], 0xdd);
+      r[e] = _mm512_maskz_shuffle_f32x4(all, v0, v2, 0x88);
+      r[4 + e] = _mm512_maskz_shuffle_f32x4(all, v1, v3, 0x88);
+      r[8 + e] = _mm512_maskz_shuffle_f32x4(all, v0, v2, 0xdd);
+      r[12 + e] = _mm512_maskz_shuffle_f32x4(all, v1, v3, 0xdd);
+    }
+  }
+
+  // How a micro-kernel stores its block: C = sum, C += sum, or bias + sum, then the
+  // activation or the gate (pointers offset to the block's first entry).
+  struct Store {
+    bool overwrite = false;
+    const float* bias = nullptr;
+    bool relu = false;
+    const float* gate = nullptr;
+  };
+
   // One mr x N block of C from an A panel (mr per k) and a B panel (N per k).
   template <int N>
   static void micro_kernel(int depth, const float* __restrict pa, const float* __restrict pb, float* c,
-                           std::ptrdiff_t ldc, __mmask16 low, __mmask16 high, bool overwrite) {
+                           std::ptrdiff_t ldc, __mmask16 low, __mmask16 high, const Store& store) {
     __m512 lo[N], hi[N];
     for (int j = 0; j < N; ++j) {
       lo[j] = _mm512_setzero_ps();
@@ -167,18 +273,36 @@ class PackedGemm {
       pa += mr;
       pb += N;
     }
+    const __m512 zero = _mm512_setzero_ps();
+    if (store.bias != nullptr) {
+      const __m512 b0 = _mm512_maskz_loadu_ps(low, store.bias), b1 = _mm512_maskz_loadu_ps(high, store.bias + 16);
+      for (int j = 0; j < N; ++j) {
+        lo[j] = _mm512_add_ps(b0, lo[j]);
+        hi[j] = _mm512_add_ps(b1, hi[j]);
+      }
+    }
     for (int j = 0; j < N; ++j) {
       float* cj = c + j * ldc;
-      if (!overwrite) {
+      if (!store.overwrite && store.bias == nullptr) {
         lo[j] = _mm512_add_ps(_mm512_maskz_loadu_ps(low, cj), lo[j]);
         hi[j] = _mm512_add_ps(_mm512_maskz_loadu_ps(high, cj + 16), hi[j]);
+      }
+      if (store.relu) {
+        lo[j] = _mm512_max_ps(zero, lo[j]);
+        hi[j] = _mm512_max_ps(zero, hi[j]);
+      }
+      if (store.gate != nullptr) {
+        const float* gj = store.gate + j * ldc;
+        lo[j] = _mm512_maskz_mov_ps(_mm512_cmp_ps_mask(zero, _mm512_maskz_loadu_ps(low, gj), _CMP_LT_OQ), lo[j]);
+        hi[j] = _mm512_maskz_mov_ps(_mm512_cmp_ps_mask(zero, _mm512_maskz_loadu_ps(high, gj + 16), _CMP_LT_OQ), hi[j]);
       }
       _mm512_mask_storeu_ps(cj, low, lo[j]);
       _mm512_mask_storeu_ps(cj + 16, high, hi[j]);
     }
   }
 
-  using MicroKernel = void (*)(int, const float*, const float*, float*, std::ptrdiff_t, __mmask16, __mmask16, bool);
+  using MicroKernel = void (*)(int, const float*, const float*, float*, std::ptrdiff_t, __mmask16, __mmask16,
+                               const Store&);
   template <int... I>
   static constexpr std::array<MicroKernel, sizeof...(I)> kernels(std::integer_sequence<int, I...>) {
     return {&micro_kernel<I + 1>...};
