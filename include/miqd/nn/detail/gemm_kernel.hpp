@@ -162,6 +162,10 @@ class PackedGemm {
       // The panel's rows are columns of the stored matrix: 16 x 16 tiles through registers.
       for (int half = 0; half < 2; ++half) {
         const int rows = std::clamp(height - 16 * half, 0, 16);
+        if (rows == 0) {  // padding only
+          for (int p = 0; p < depth; ++p) _mm512_store_ps(dst + p * mr + 16, _mm512_setzero_ps());
+          continue;
+        }
         for (int p = 0; p < depth; p += 16) {
           transpose_tile(a + (row0 + 16 * half) * lda + p0 + p, lda, rows, std::min(16, depth - p),
                          dst + p * mr + 16 * half, mr, 0xFFFF, true);
@@ -194,15 +198,21 @@ class PackedGemm {
     return count >= 16 ? __mmask16(0xFFFF) : count <= 0 ? __mmask16(0) : __mmask16((1u << count) - 1u);
   }
 
-  // Writes the transpose of a `vectors` x `length` tile (vector v: `length` <= 16
-  // consecutive floats at src + v * ld; missing vectors read as zeros) as `length` rows of
+  // Writes the transpose of a `vectors` (1 to 16) x `length` tile (vector v: `length` <= 16
+  // consecutive floats at src + v * ld; the vectors up to 16 read as zeros) as `length` rows of
   // the vectors' values, row p at dst + p * dst_stride under `lanes` (aligned stores when
   // `aligned`).
-  static void transpose_tile(const float* src, std::ptrdiff_t ld, int vectors, int length, float* dst,
+  [[gnu::always_inline]] static inline void transpose_tile(const float* src, std::ptrdiff_t ld, int vectors, int length, float* dst,
                              std::ptrdiff_t dst_stride, __mmask16 lanes, bool aligned) {
+    // Missing vectors are masked loads of nothing (from the last present vector's address,
+    // so that every address is inside the operand): no branch per vector.
     const __mmask16 along = rows_mask(length);
+    const float* last = src + (vectors - 1) * ld;
     __m512 r[16];
-    for (int v = 0; v < 16; ++v) r[v] = v < vectors ? _mm512_maskz_loadu_ps(along, src + v * ld) : _mm512_setzero_ps();
+    for (int v = 0; v < 16; ++v) {
+      const bool present = v < vectors;
+      r[v] = _mm512_maskz_loadu_ps(present ? along : __mmask16(0), present ? src + v * ld : last);
+    }
     transpose16(r);
     for (int p = 0; p < length; ++p) {
       if (aligned) {
@@ -216,7 +226,7 @@ class PackedGemm {
   // In-register transpose of 16 vectors of 16 floats: afterwards r[i][j] is the old r[j][i].
   // The zero-masked forms with every lane selected are the plain shuffles: GCC 12's plain
   // intrinsics merge into an undefined register and trip its -Wuninitialized.
-  static void transpose16(__m512 (&r)[16]) {
+  [[gnu::always_inline]] static inline void transpose16(__m512 (&r)[16]) {
     constexpr __mmask16 all = 0xFFFF;
     constexpr __mmask8 all_pd = 0xFF;
     __m512 t[16];
@@ -258,13 +268,18 @@ class PackedGemm {
   template <int N>
   static void micro_kernel(int depth, const float* __restrict pa, const float* __restrict pb, float* c,
                            std::ptrdiff_t ldc, __mmask16 low, __mmask16 high, const Store& store) {
+    // Every loop over the block's columns is unrolled in full, so that the accumulators
+    // stay in registers (left as loops, GCC zeroes them in memory with two memset calls
+    // per block).
     __m512 lo[N], hi[N];
+#pragma GCC unroll 16
     for (int j = 0; j < N; ++j) {
       lo[j] = _mm512_setzero_ps();
       hi[j] = _mm512_setzero_ps();
     }
     for (int p = 0; p < depth; ++p) {
       const __m512 a0 = _mm512_load_ps(pa), a1 = _mm512_load_ps(pa + 16);
+#pragma GCC unroll 16
       for (int j = 0; j < N; ++j) {
         const __m512 bj = _mm512_set1_ps(pb[j]);
         lo[j] = _mm512_fmadd_ps(a0, bj, lo[j]);
@@ -276,11 +291,13 @@ class PackedGemm {
     const __m512 zero = _mm512_setzero_ps();
     if (store.bias != nullptr) {
       const __m512 b0 = _mm512_maskz_loadu_ps(low, store.bias), b1 = _mm512_maskz_loadu_ps(high, store.bias + 16);
+#pragma GCC unroll 16
       for (int j = 0; j < N; ++j) {
         lo[j] = _mm512_add_ps(b0, lo[j]);
         hi[j] = _mm512_add_ps(b1, hi[j]);
       }
     }
+#pragma GCC unroll 16
     for (int j = 0; j < N; ++j) {
       float* cj = c + j * ldc;
       if (!store.overwrite && store.bias == nullptr) {
