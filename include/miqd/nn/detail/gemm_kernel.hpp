@@ -7,8 +7,8 @@
  * registers of 16 floats) and reaches about 140 GFLOP/s per core on 256 x 256 x 256
  * products on the project's machine. This one computes 32 x 12 blocks (24 accumulators,
  * one pair of A loads and 12 broadcasts of B per k), which keeps both FMA pipes busy:
- * `bench_gemm` measures 1.1-1.3x Eigen's rate on the critics' products, and about the same
- * rate as Eigen on the actors' 64-row ones.
+ * `bench_gemm` measures 1.3-1.5x Eigen's rate on the critics' products and on the actors'
+ * 64-row ones (86-91 % of the FMA peak on the 256-deep ones).
  *
  * Layout (as BLIS arranges a product): for each block of KC values of k, op(B) is packed
  * into panels of NR columns, k-major; for each block of MC rows, op(A) is packed into
