@@ -577,13 +577,37 @@ class ReplayBuffer {
                                          &out.next_states,  &out.next_observations,
                                          &out.dones,        &out.features,
                                          &out.fragment_descriptors, &out.episode_descriptors};
+    // The slots are random, so in a full buffer (hundreds of MB) nearly every column is a
+    // cache miss. Each field's column of the slot `ahead` places on is requested before
+    // the current one is copied, so that the misses overlap instead of following one
+    // another; the copies are plain copies of `rows` values (a column of a column-major
+    // field is contiguous). In a full buffer of 1e6 transitions a batch draw takes less
+    // than half the time of column-by-column copies without the requests (bench_replay).
+    constexpr std::size_t ahead = 16;
+    constexpr std::size_t line = 64 / sizeof(T);  // values per cache line
+    const std::size_t n = out.slots.size();
     for (std::size_t f = 0; f < kFields; ++f) {
       if (rows_[f] == 0 || !holds_field(fields, f)) continue;
-      for (std::size_t j = 0; j < out.slots.size(); ++j) {
-        dst[f]->col(static_cast<Eigen::Index>(j)) =
-            storage_[f].col(static_cast<Eigen::Index>(out.slots[j]));
+      const std::size_t rows = rows_[f];
+      const T* from = storage_[f].data();
+      T* to = dst[f]->data();
+      for (std::size_t j = 0; j < n; ++j) {
+        if (j + ahead < n) {
+          const T* next = from + out.slots[j + ahead] * rows;
+          for (std::size_t r = 0; r < rows; r += line) prefetch(next + r);
+        }
+        std::copy_n(from + out.slots[j] * rows, rows, to + j * rows);
       }
     }
+  }
+
+  // A hint to start loading the cache line at p (no effect on the result).
+  static void prefetch(const T* p) noexcept {
+#if defined(__GNUC__) || defined(__clang__)
+    __builtin_prefetch(p);
+#else
+    (void)p;
+#endif
   }
 
   static T element(const Eigen::Ref<const MatrixX<T>>& v, Eigen::Index i) {
