@@ -67,7 +67,6 @@ struct Epilogue {
 /// Whether an operand is read as stored (column-major) or transposed.
 enum class KernelOp { plain, transposed };
 
-
 class PackedGemm {
  public:
   static constexpr int mr = 32;   ///< rows of a micro-kernel block (2 AVX-512 registers)
@@ -119,7 +118,8 @@ class PackedGemm {
       const int depth = std::min(kc, k - p0);
       for (int q = 0; q < panels_b; ++q) pack_b<OpB>(b, ldb, p0, depth, q * nr, std::min(nr, n - q * nr), q);
       Store store;
-      store.overwrite = p0 == 0 && !accumulate && epilogue.bias == nullptr;
+      // A bias replaces C's old values, as not accumulating does.
+      store.overwrite = p0 == 0 && (!accumulate || epilogue.bias != nullptr);
       const bool first = p0 == 0, last = p0 + depth == k;
       store.relu = last && epilogue.relu;
       for (int i0 = 0; i0 < m; i0 += mc) {
@@ -199,11 +199,12 @@ class PackedGemm {
   }
 
   // Writes the transpose of a `vectors` (1 to 16) x `length` tile (vector v: `length` <= 16
-  // consecutive floats at src + v * ld; the vectors up to 16 read as zeros) as `length` rows of
-  // the vectors' values, row p at dst + p * dst_stride under `lanes` (aligned stores when
-  // `aligned`).
-  [[gnu::always_inline]] static inline void transpose_tile(const float* src, std::ptrdiff_t ld, int vectors, int length, float* dst,
-                             std::ptrdiff_t dst_stride, __mmask16 lanes, bool aligned) {
+  // consecutive floats at src + v * ld; the vectors up to 16 read as zeros) as `length`
+  // rows of the vectors' values, row p at dst + p * dst_stride under `lanes` (aligned
+  // stores when `aligned`).
+  [[gnu::always_inline]] static inline void transpose_tile(const float* src, std::ptrdiff_t ld, int vectors,
+                                                          int length, float* dst, std::ptrdiff_t dst_stride,
+                                                          __mmask16 lanes, bool aligned) {
     // Missing vectors are masked loads of nothing (from the last present vector's address,
     // so that every address is inside the operand): no branch per vector.
     const __mmask16 along = rows_mask(length);
@@ -255,8 +256,9 @@ class PackedGemm {
     }
   }
 
-  // How a micro-kernel stores its block: C = sum, C += sum, or bias + sum, then the
-  // activation or the gate (pointers offset to the block's first entry).
+  // How a micro-kernel stores its block: C = sum (overwrite, with the bias added first
+  // when there is one) or C += sum, then the ReLU or the gate (pointers offset to the
+  // block's first entry).
   struct Store {
     bool overwrite = false;
     const float* bias = nullptr;
@@ -300,7 +302,7 @@ class PackedGemm {
 #pragma GCC unroll 16
     for (int j = 0; j < N; ++j) {
       float* cj = c + j * ldc;
-      if (!store.overwrite && store.bias == nullptr) {
+      if (!store.overwrite) {
         lo[j] = _mm512_add_ps(_mm512_maskz_loadu_ps(low, cj), lo[j]);
         hi[j] = _mm512_add_ps(_mm512_maskz_loadu_ps(high, cj + 16), hi[j]);
       }
