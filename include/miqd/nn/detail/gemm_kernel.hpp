@@ -10,19 +10,24 @@
  * `bench_gemm` measures 1.3-1.5x Eigen's rate on the critics' products and on the actors'
  * 64-row ones (86-91 % of the FMA peak on the 256-deep ones).
  *
- * Layout (as BLIS arranges a product): for each block of KC values of k, op(B) is packed
- * into panels of NR columns, k-major; for each block of MC rows, op(A) is packed into
- * panels of MR rows, k-major and zero-padded; each micro-kernel call then multiplies one A
- * panel by one B panel, from L1 and L2. The sum over k runs in ascending order within a
- * block, and blocks are added to C in ascending order, so the result depends on the shapes
- * alone (not on threads or alignment).
+ * Layout: for each block of KC values of k and each block of MC rows of A, each
+ * micro-kernel call multiplies one panel of MR rows of op(A) by NR columns of op(B), both
+ * read where they are stored when they can be, as BLIS's kernels for small products do:
+ * NR columns of a plain B are NR runs of consecutive k, those of a transposed B NR
+ * consecutive floats per k, and a full panel of a plain A is MR consecutive floats per k,
+ * a column of A apart. Only a transposed A (the weights of an input gradient) and a last
+ * panel of fewer than MR rows are packed, k-major and zero-padded, through 16 x 16
+ * in-register transposes. The layers here are small (at most 256 x 256 floats, which stay
+ * in L2), so packing bought no locality and cost 10-11 % of a MIQD iteration under `perf`
+ * (copies whose loads missed the cache, with no arithmetic to hide them) where the
+ * micro-kernels' loads of the same floats overlap their FMAs. The sum over k runs in
+ * ascending order within a block, and blocks are added to C in ascending order, so the
+ * result depends on the shapes alone (not on threads, alignment or where an operand is
+ * read from).
  *
- * Packing moves whole vectors: the operands whose panels cut across their storage order
- * (op(B) plain, op(A) transposed: the layers' forward inputs and the weights of an input
- * gradient) go through 16 x 16 in-register transposes rather than one float at a time,
- * which had been 8-9 % of a MIQD iteration. A layer's bias and ReLU, and the ReLU's
- * derivative on the way back, are applied as each block is stored (Epilogue), which saves
- * the passes over the output they took on their own.
+ * A layer's bias and ReLU, and the ReLU's derivative on the way back, are applied as each
+ * block is stored (Epilogue), which saves the passes over the output they took on their
+ * own.
  */
 #pragma once
 
@@ -71,8 +76,8 @@ class PackedGemm {
  public:
   static constexpr int mr = 32;   ///< rows of a micro-kernel block (2 AVX-512 registers)
   static constexpr int nr = 12;   ///< columns of a micro-kernel block
-  static constexpr int kc = 256;  ///< depth of a packed block
-  static constexpr int mc = 256;  ///< rows of a packed block of A
+  static constexpr int kc = 256;  ///< depth of a block of k
+  static constexpr int mc = 256;  ///< rows of a block of A
 
   /// Whether the kernel is worth it for an m x n product of depth k (narrow outputs, such
   /// as a critic's single Q row or an input gradient of 25 rows, stay with Eigen).
@@ -80,13 +85,11 @@ class PackedGemm {
     return m >= mr && n >= 4 && k >= 16;
   }
 
-  /// Sizes the packing buffers for products up to m x n of depth k.
-  void reserve(Eigen::Index m, Eigen::Index n, Eigen::Index k) {
+  /// Sizes the packing buffer for products up to m rows of depth k.
+  void reserve(Eigen::Index m, Eigen::Index k) {
     const std::size_t depth = static_cast<std::size_t>(std::min<Eigen::Index>(k, kc));
     const std::size_t rows = static_cast<std::size_t>((std::min<Eigen::Index>(m, mc) + mr - 1) / mr * mr);
-    const std::size_t cols = static_cast<std::size_t>((n + nr - 1) / nr * nr);
     if (a_.size() < rows * depth) a_.resize(rows * depth);
-    if (b_.size() < cols * depth) b_.resize(cols * depth);
   }
 
   /**
@@ -97,7 +100,7 @@ class PackedGemm {
   template <KernelOp OpA, KernelOp OpB>
   void run(const float* a, std::ptrdiff_t lda, const float* b, std::ptrdiff_t ldb, float* c, std::ptrdiff_t ldc,
            int m, int n, int k, bool accumulate, const Epilogue<float>& epilogue = {}) {
-    reserve(m, n, k);
+    reserve(m, k);
     if (k == 0) {
       for (int j = 0; j < n; ++j) {
         float* cj = c + j * ldc;
@@ -114,9 +117,12 @@ class PackedGemm {
       return;
     }
     const int panels_b = (n + nr - 1) / nr;
+    // The micro-kernels read op(B) where it is stored: 12 columns of a plain B are 12
+    // runs of consecutive k, and 12 columns of a transposed B are 12 consecutive floats per
+    // k, both of which stay in L1 while the panels of A pass by.
+    constexpr bool b_columns_apart = OpB == KernelOp::plain;
     for (int p0 = 0; p0 < k; p0 += kc) {
       const int depth = std::min(kc, k - p0);
-      for (int q = 0; q < panels_b; ++q) pack_b<OpB>(b, ldb, p0, depth, q * nr, std::min(nr, n - q * nr), q);
       Store store;
       // A bias replaces C's old values, as not accumulating does.
       store.overwrite = p0 == 0 && (!accumulate || epilogue.bias != nullptr);
@@ -125,20 +131,26 @@ class PackedGemm {
       for (int i0 = 0; i0 < m; i0 += mc) {
         const int rows = std::min(mc, m - i0);
         const int panels_a = (rows + mr - 1) / mr;
+        // A plain A's full panels are read in place too (mr consecutive floats per k, one
+        // column of A apart); a transposed A's panels, and a last panel of fewer than mr
+        // rows (zero-padded), are packed first.
+        auto in_place = [&](int row) { return OpA == KernelOp::plain && m - row >= mr; };
         for (int r = 0; r < panels_a; ++r) {
-          pack_a<OpA>(a, lda, p0, depth, i0 + r * mr, std::min(mr, m - i0 - r * mr), r);
+          const int row = i0 + r * mr;
+          if (!in_place(row)) pack_a<OpA>(a, lda, p0, depth, row, std::min(mr, m - row), r);
         }
         for (int q = 0; q < panels_b; ++q) {
           const int j0 = q * nr, width = std::min(nr, n - j0);
-          const float* bq = b_.data() + static_cast<std::size_t>(q) * nr * depth;
+          const float* bq = b_columns_apart ? b + j0 * ldb + p0 : b + p0 * ldb + j0;
           for (int r = 0; r < panels_a; ++r) {
             const int row = i0 + r * mr, height = std::min(mr, m - row);
+            const float* pa = in_place(row) ? a + p0 * lda + row : a_.data() + static_cast<std::size_t>(r) * mr * depth;
+            const std::ptrdiff_t a_stride = in_place(row) ? lda : mr;
             const __mmask16 low = rows_mask(height), high = rows_mask(height - 16);
             store.bias = first && epilogue.bias != nullptr ? epilogue.bias + row : nullptr;
             store.gate = last && epilogue.gate != nullptr ? epilogue.gate + j0 * ldc + row : nullptr;
-            micro_kernels()[static_cast<std::size_t>(width - 1)](
-                depth, a_.data() + static_cast<std::size_t>(r) * mr * depth, bq, c + j0 * ldc + row, ldc, low, high,
-                store);
+            micro_kernels<b_columns_apart>()[static_cast<std::size_t>(width - 1)](
+                depth, pa, a_stride, bq, ldb, c + j0 * ldc + row, ldc, low, high, store);
           }
         }
       }
@@ -170,25 +182,6 @@ class PackedGemm {
           transpose_tile(a + (row0 + 16 * half) * lda + p0 + p, lda, rows, std::min(16, depth - p),
                          dst + p * mr + 16 * half, mr, 0xFFFF, true);
         }
-      }
-    }
-  }
-
-  // op(B)[p0 .. p0+depth, col0 .. col0+width] into panel q: for each k, `width` values.
-  template <KernelOp OpB>
-  void pack_b(const float* b, std::ptrdiff_t ldb, int p0, int depth, int col0, int width, int q) {
-    float* dst = b_.data() + static_cast<std::size_t>(q) * nr * depth;
-    const __mmask16 cols = rows_mask(width);
-    if constexpr (OpB == KernelOp::plain) {
-      // The panel's k-major rows are rows of the stored (column-major) matrix: tiles of
-      // `width` columns by 16 values of k through registers.
-      for (int p = 0; p < depth; p += 16) {
-        transpose_tile(b + col0 * ldb + p0 + p, ldb, width, std::min(16, depth - p), dst + p * width, width, cols,
-                       false);
-      }
-    } else {
-      for (int p = 0; p < depth; ++p) {
-        _mm512_mask_storeu_ps(dst + p * width, cols, _mm512_maskz_loadu_ps(cols, b + (p0 + p) * ldb + col0));
       }
     }
   }
@@ -266,10 +259,13 @@ class PackedGemm {
     const float* gate = nullptr;
   };
 
-  // One mr x N block of C from an A panel (mr per k) and a B panel (N per k).
-  template <int N>
-  static void micro_kernel(int depth, const float* __restrict pa, const float* __restrict pb, float* c,
-                           std::ptrdiff_t ldc, __mmask16 low, __mmask16 high, const Store& store) {
+  // One mr x N block of C from an A panel (mr floats per k, `a_stride` apart) and N
+  // columns of op(B): op(B)[k, j] at pb[j * b_stride + k] when the columns are apart (a
+  // plain B), at pb[k * b_stride + j] otherwise (a transposed B).
+  template <int N, bool ColumnsApart>
+  static void micro_kernel(int depth, const float* __restrict pa, std::ptrdiff_t a_stride, const float* __restrict pb,
+                           std::ptrdiff_t b_stride, float* c, std::ptrdiff_t ldc, __mmask16 low, __mmask16 high,
+                           const Store& store) {
     // Every loop over the block's columns is unrolled in full, so that the accumulators
     // stay in registers (left as loops, GCC zeroes them in memory with two memset calls
     // per block).
@@ -280,15 +276,15 @@ class PackedGemm {
       hi[j] = _mm512_setzero_ps();
     }
     for (int p = 0; p < depth; ++p) {
-      const __m512 a0 = _mm512_load_ps(pa), a1 = _mm512_load_ps(pa + 16);
+      const __m512 a0 = _mm512_loadu_ps(pa), a1 = _mm512_loadu_ps(pa + 16);
 #pragma GCC unroll 16
       for (int j = 0; j < N; ++j) {
-        const __m512 bj = _mm512_set1_ps(pb[j]);
+        const __m512 bj = _mm512_set1_ps(ColumnsApart ? pb[j * b_stride] : pb[j]);
         lo[j] = _mm512_fmadd_ps(a0, bj, lo[j]);
         hi[j] = _mm512_fmadd_ps(a1, bj, hi[j]);
       }
-      pa += mr;
-      pb += N;
+      pa += a_stride;
+      pb += ColumnsApart ? 1 : b_stride;
     }
     const __m512 zero = _mm512_setzero_ps();
     if (store.bias != nullptr) {
@@ -320,19 +316,20 @@ class PackedGemm {
     }
   }
 
-  using MicroKernel = void (*)(int, const float*, const float*, float*, std::ptrdiff_t, __mmask16, __mmask16,
-                               const Store&);
-  template <int... I>
+  using MicroKernel = void (*)(int, const float*, std::ptrdiff_t, const float*, std::ptrdiff_t, float*,
+                               std::ptrdiff_t, __mmask16, __mmask16, const Store&);
+  template <bool ColumnsApart, int... I>
   static constexpr std::array<MicroKernel, sizeof...(I)> kernels(std::integer_sequence<int, I...>) {
-    return {&micro_kernel<I + 1>...};
+    return {&micro_kernel<I + 1, ColumnsApart>...};
   }
   // One instance per panel width, 1 to nr (the last panel of B may be narrower).
+  template <bool ColumnsApart>
   static const std::array<MicroKernel, nr>& micro_kernels() noexcept {
-    static constexpr std::array<MicroKernel, nr> table = kernels(std::make_integer_sequence<int, nr>{});
+    static constexpr std::array<MicroKernel, nr> table = kernels<ColumnsApart>(std::make_integer_sequence<int, nr>{});
     return table;
   }
 
-  std::vector<float, Eigen::aligned_allocator<float>> a_, b_;
+  std::vector<float, Eigen::aligned_allocator<float>> a_;  // packed panels of A
 };
 
 #endif  // MIQD_NN_GEMM_KERNEL
