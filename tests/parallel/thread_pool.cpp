@@ -12,8 +12,52 @@
 
 using miqd::parallel::ThreadPool;
 
-TEST_CASE("ThreadPool: zero threads is a ConfigError") {
+TEST_CASE("ThreadPool: zero threads, or a negative spin, is a ConfigError") {
   CHECK_THROWS_AS(ThreadPool(0), miqd::ConfigError);
+  CHECK_THROWS_AS(ThreadPool(2, std::chrono::microseconds(-1)), miqd::ConfigError);
+  const std::size_t hardware = std::thread::hardware_concurrency();
+  if (hardware >= 2) CHECK(ThreadPool(2).spin() == ThreadPool::default_spin);
+  CHECK(ThreadPool(2, std::chrono::microseconds(0)).spin().count() == 0);
+  // More threads than the machine has: no spinning.
+  if (hardware > 0) CHECK(ThreadPool(hardware + 1).spin().count() == 0);
+}
+
+TEST_CASE("ThreadPool: loops in quick succession and after long pauses, spinning or not") {
+  // Each loop's two indices must meet (so both threads run it): whether the background
+  // thread is still watching for the loop when it starts (short pauses, long spin) or has
+  // gone to sleep (no spin, or a pause longer than the spin), it must join every loop.
+  using std::chrono::microseconds;
+  for (const auto spin : {microseconds(0), microseconds(50), microseconds(20000)}) {
+    CAPTURE(spin.count());
+    ThreadPool pool(2, spin);
+    int met = 0;
+    for (int loop = 0; loop < 60; ++loop) {
+      if (loop % 20 == 19) std::this_thread::sleep_for(std::chrono::milliseconds(2));  // longer than 50 us
+      std::atomic<int> arrived{0};
+      std::atomic<int> together{0};
+      pool.parallel_for(2, [&](std::size_t, std::size_t) {
+        arrived.fetch_add(1);
+        const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+        while (arrived.load() < 2 && std::chrono::steady_clock::now() < deadline) std::this_thread::yield();
+        if (arrived.load() == 2) together.fetch_add(1);
+      });
+      met += together.load() == 2;
+    }
+    CHECK(met == 60);
+  }
+}
+
+TEST_CASE("ThreadPool: a pool whose threads are watching for a loop is destroyed at once") {
+  // With a spin of a minute, the destructor must stop the watching threads, not wait for
+  // their spin to run out.
+  const auto start = std::chrono::steady_clock::now();
+  {
+    ThreadPool pool(3, std::chrono::minutes(1));
+    std::atomic<int> c{0};
+    pool.parallel_for(6, [&](std::size_t, std::size_t) { c += 1; });
+    CHECK(c.load() == 6);
+  }
+  CHECK(std::chrono::steady_clock::now() - start < std::chrono::seconds(20));
 }
 
 TEST_CASE("ThreadPool: every index runs exactly once, on a valid worker") {

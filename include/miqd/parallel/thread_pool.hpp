@@ -5,6 +5,7 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <cstddef>
 #include <cstdint>
@@ -44,18 +45,43 @@ namespace miqd::parallel {
  * the caller has already run every index of a loop does not join it, so on a machine
  * whose other cores are busy a short loop costs no wait for a thread to be scheduled.
  *
+ * Before they sleep, the background threads watch for the next loop for a while (`spin`,
+ * 200 microseconds by default), and the caller watches for the last of them to leave a
+ * loop: a critic's training runs one short loop after another (three per step, a few
+ * hundred microseconds each, with a few tens of serial work between them), and waking a
+ * sleeping thread and being woken again cost about 25 microseconds a loop on the
+ * project's virtual machine, against 2-3 with the spin (`bench_thread_pool`). A thread that finds no loop within `spin` sleeps as before,
+ * so an idle pool costs nothing. A pool of more threads than the machine has does not
+ * spin, and neither does a pool of one thread (there is no other thread to wait for);
+ * processes that share the cores (several runs on one machine) are best given one thread
+ * each, or `spin` 0.
+ *
  * parallel::run() runs the same loop body on a pool or, without one, inline in index
  * order: code that can take an optional pool (the critics' training, for example) has one
  * path for both, and with it the same results.
  */
 class ThreadPool {
  public:
+  /// How long a thread watches for the next loop (or the caller for the end of one)
+  /// before it sleeps, by default.
+  static constexpr std::chrono::microseconds default_spin{200};
+
   /**
    * @brief Starts `num_threads - 1` background threads (the caller is the last one).
    * @param num_threads total participants in each loop, >= 1.
-   * @throws miqd::ConfigError when num_threads is 0.
+   * @param spin how long a background thread watches for the next loop before it sleeps,
+   *        and the caller for the end of a loop (0: sleep at once). It changes no result.
+   *        A pool of more threads than the machine has hardware threads does not spin:
+   *        its watching threads would take the cores of those with work.
+   * @throws miqd::ConfigError when num_threads is 0 or `spin` is negative.
    */
-  explicit ThreadPool(std::size_t num_threads) : num_threads_(num_threads) {
+  explicit ThreadPool(std::size_t num_threads, std::chrono::microseconds spin = default_spin)
+      : num_threads_(num_threads), spin_(spin) {
+    if (spin.count() < 0) {
+      throw ConfigError("ThreadPool: spin must be >= 0 microseconds, got " + std::to_string(spin.count()));
+    }
+    const std::size_t hardware = std::thread::hardware_concurrency();
+    if (hardware > 0 && num_threads > hardware) spin_ = std::chrono::microseconds(0);
     if (num_threads == 0) {
       throw ConfigError("ThreadPool: num_threads must be >= 1, got 0");
     }
@@ -78,6 +104,9 @@ class ThreadPool {
 
   /// @brief Number of participants in each loop (worker indices are in [0, num_threads())).
   [[nodiscard]] std::size_t num_threads() const noexcept { return num_threads_; }
+  /// @brief How long a thread watches for the next loop, or the end of one, before it sleeps
+  /// (0 when the pool has more threads than the machine has hardware threads).
+  [[nodiscard]] std::chrono::microseconds spin() const noexcept { return spin_; }
 
   /**
    * @brief Calls f(i, worker) once for every i in [0, n) and returns when all are done.
@@ -137,6 +166,10 @@ class ThreadPool {
       // frame) any more; one that wakes later sees no job and goes back to sleep.
       std::unique_lock<std::mutex> lock(mutex_);
       job_ = nullptr;
+    }
+    spin_until([this] { return active_.load(std::memory_order_acquire) == 0; });
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
       done_.wait(lock, [this] { return active_ == 0; });
       caller_ = std::thread::id();
     }
@@ -188,10 +221,29 @@ class ThreadPool {
     return caller_ == self;
   }
 
+  // Calls `ready` until it returns true or `spin_` has passed; returns its last answer.
+  // Every 64 polls it also yields the core, so that on a machine with more runnable
+  // threads than cores a watching thread does not hold up one that has work.
+  template <class Ready>
+  bool spin_until(Ready&& ready) const {
+    if (spin_.count() == 0) return ready();
+    const auto deadline = std::chrono::steady_clock::now() + spin_;
+    for (unsigned i = 1;; ++i) {
+      if (ready()) return true;
+#if defined(__x86_64__) || defined(__i386__)
+      __builtin_ia32_pause();
+#endif
+      if (i % 64 == 0 && std::chrono::steady_clock::now() >= deadline) return ready();
+    }
+  }
+
   void worker_loop(std::size_t worker) {
     std::uint64_t seen = 0;
-    std::unique_lock<std::mutex> lock(mutex_);
     for (;;) {
+      spin_until([&] {
+        return stop_.load(std::memory_order_acquire) || generation_.load(std::memory_order_acquire) != seen;
+      });
+      std::unique_lock<std::mutex> lock(mutex_);
       wake_.wait(lock, [&] { return stop_ || generation_ != seen; });
       if (stop_) return;
       seen = generation_;
@@ -218,6 +270,7 @@ class ThreadPool {
   }
 
   std::size_t num_threads_;
+  std::chrono::microseconds spin_;  // 0 when the pool oversubscribes the machine
   std::vector<std::thread> workers_;
   std::mutex loop_mutex_;          // one loop at a time
   mutable std::mutex mutex_;       // guards everything below
@@ -225,9 +278,10 @@ class ThreadPool {
   std::condition_variable done_;   // the last background thread left the loop
   Job* job_ = nullptr;
   std::thread::id caller_;
-  std::size_t active_ = 0;         // background threads inside the current loop
-  std::uint64_t generation_ = 0;
-  bool stop_ = false;
+  // Written under mutex_; atomic so that a spinning thread may read them without it.
+  std::atomic<std::size_t> active_{0};        // background threads inside the current loop
+  std::atomic<std::uint64_t> generation_{0};  // loops started
+  std::atomic<bool> stop_{false};
 };
 
 /**
