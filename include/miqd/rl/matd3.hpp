@@ -81,9 +81,10 @@ struct Matd3Stats {
  * **On a thread pool.** The overloads of train() and critic_step() that take a
  * parallel::ThreadPool run the critic's two heads as two tasks (TwinCritic: the target
  * heads' forwards for V(s'), then each head's forward, backward, Adam step and Polyak
- * step). The steps themselves stay one chain in their order, and everything drawn from
- * `rng` (batches, smoothing noise) is drawn on the caller in the same order as without a
- * pool; the actor step, which reads the updated Q_1 and feeds the next target, follows the
+ * step), and the agents' target actors beside the drawing of the smoothing noise before
+ * them. The steps themselves stay one chain in their order, and everything drawn from
+ * `rng` (batches, smoothing noise) is drawn in the same order as without a pool, by the
+ * caller or by one task; the actor step, which reads the updated Q_1 and feeds the next target, follows the
  * heads, with Q_1's forward and action gradient on the two halves of the batch as two
  * tasks (GreedyTeamActor::update). So the trained networks are bit for bit the same with
  * or without a pool and for any pool size.

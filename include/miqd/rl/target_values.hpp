@@ -14,6 +14,7 @@
 #include <memory>
 #include <span>
 #include <string>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -104,18 +105,56 @@ inline void check_smoothing(const TargetSmoothingParams& p) {
   }
 }
 
-// Adds clipped Gaussian noise in place and clips to the action box.
+// TD3's smoothing noise for a rows x cols action matrix, clip(eps, -c, c) with
+// eps ~ N(0, sigma^2), drawn in storage order (nothing is drawn when the noise is off).
 template <class T>
-void smooth_actions(MatrixX<T>& u, const TargetSmoothingParams& p, Rng& rng) {
+void draw_smoothing_noise(MatrixX<T>& noise, Eigen::Index rows, Eigen::Index cols, const TargetSmoothingParams& p,
+                          Rng& rng) {
+  noise.resize(rows, cols);
+  if (!(p.noise_std > 0.0)) return;
+  const double c = p.noise_clip;
+  for (Eigen::Index i = 0; i < noise.size(); ++i) {
+    noise.data()[i] = static_cast<T>(std::clamp(rng.normal(0.0, p.noise_std), -c, c));
+  }
+}
+
+// u = clip(u + noise, low, high), the noise from draw_smoothing_noise() (not added when off).
+template <class T>
+void apply_smoothing(MatrixX<T>& u, const MatrixX<T>& noise, const TargetSmoothingParams& p) {
   const T lo = static_cast<T>(p.action_low), hi = static_cast<T>(p.action_high);
   if (p.noise_std > 0.0) {
-    const double c = p.noise_clip;
-    for (Eigen::Index i = 0; i < u.size(); ++i) {
-      const double eps = std::clamp(rng.normal(0.0, p.noise_std), -c, c);
-      u.data()[i] += static_cast<T>(eps);
-    }
+    for (Eigen::Index i = 0; i < u.size(); ++i) u.data()[i] += noise.data()[i];
   }
   u = u.cwiseMax(lo).cwiseMin(hi);
+}
+
+// The smoothed actions of several teams on the same observations: us[i] = smoothed
+// actors[i](o'). Each (team, agent) forward is a task of one loop on `pool`, and so is the
+// drawing of every team's noise, in team order from `rng` (task 0, so that it starts
+// first): the draws come in the same order whatever the pool, so the values are the same
+// for any pool size. The forwards and the draws are independent, so on two threads the
+// draws run beside the forwards.
+template <class T>
+void smoothed_team_actions(std::span<TeamBatchActor<T>> actors,
+                           const std::type_identity_t<Eigen::Ref<const MatrixX<T>>>& obs,
+                           std::span<MatrixX<T>> us, std::vector<MatrixX<T>>& noise,
+                           const TargetSmoothingParams& p, Rng& rng, parallel::ThreadPool* pool) {
+  const std::size_t k = actors.size();
+  if (noise.size() < k) noise.resize(k);
+  for (std::size_t i = 0; i < k; ++i) {
+    us[i].resize(static_cast<Eigen::Index>(actors[i].shape().action_size()), obs.cols());
+    actors[i].check_shapes(obs, us[i]);
+  }
+  const std::size_t agents = k == 0 ? 0 : actors[0].shape().num_agents();
+  parallel::run(pool, 1 + k * agents, [&](std::size_t t, std::size_t) {
+    if (t == 0) {
+      for (std::size_t i = 0; i < k; ++i) draw_smoothing_noise(noise[i], us[i].rows(), us[i].cols(), p, rng);
+    } else {
+      const std::size_t f = t - 1;
+      actors[f / agents].forward_agent(f % agents, obs, us[f / agents]);
+    }
+  });
+  for (std::size_t i = 0; i < k; ++i) apply_smoothing(us[i], noise[i], p);
 }
 }  // namespace detail
 
@@ -178,9 +217,7 @@ class TargetActorValues {
    */
   void next_actions(const Eigen::Ref<const MatrixX<T>>& next_observations, Rng& rng,
                     MatrixX<T>& u) {
-    u.resize(static_cast<Eigen::Index>(actor_.shape().action_size()), next_observations.cols());
-    actor_.forward(next_observations, u);
-    detail::smooth_actions(u, smoothing_, rng);
+    next_actions(next_observations, rng, u, nullptr);
   }
 
   /**
@@ -193,28 +230,37 @@ class TargetActorValues {
    */
   void next_values(TwinCritic<T>& critic, const Batch<T>& batch,
                    const Eigen::Ref<const MatrixX<T>>& d, Rng& rng, Eigen::Ref<MatrixX<T>> v) {
-    next_actions(batch.next_observations, rng, u_);
+    next_actions(batch.next_observations, rng, u_, nullptr);
     critic.target_min_q(batch.next_states, u_, d, v);
   }
 
   /**
-   * @brief As next_values(critic, batch, d, rng, v), the two target heads as two tasks on
-   * `pool` (TwinCritic::target_min_q; the same values for any pool size).
+   * @brief As next_values(critic, batch, d, rng, v), with the agents' target actors and the
+   * drawing of the smoothing noise as tasks of one loop on `pool`, then the two target heads
+   * as two tasks (TwinCritic::target_min_q; the same values for any pool size).
    * @param critic the critic. @param batch the batch. @param d conditioning.
-   * @param rng smoothing noise (drawn on the caller, as without a pool).
+   * @param rng smoothing noise (drawn by one task, in the order used without a pool).
    * @param v output, 1 x n. @param pool runs the heads.
    */
   void next_values(TwinCritic<T>& critic, const Batch<T>& batch,
                    const Eigen::Ref<const MatrixX<T>>& d, Rng& rng, Eigen::Ref<MatrixX<T>> v,
                    parallel::ThreadPool& pool) {
-    next_actions(batch.next_observations, rng, u_);
+    next_actions(batch.next_observations, rng, u_, &pool);
     critic.target_min_q(batch.next_states, u_, d, v, pool);
   }
 
  private:
+  // With a pool, the agents' forwards and the noise draws are tasks of one loop.
+  void next_actions(const Eigen::Ref<const MatrixX<T>>& next_observations, Rng& rng, MatrixX<T>& u,
+                    parallel::ThreadPool* pool) {
+    detail::smoothed_team_actions(std::span<detail::TeamBatchActor<T>>(&actor_, 1), next_observations,
+                                  std::span<MatrixX<T>>(&u, 1), noise_, smoothing_, rng, pool);
+  }
+
   detail::TeamBatchActor<T> actor_;
   TargetSmoothingParams smoothing_;
   MatrixX<T> u_;
+  std::vector<MatrixX<T>> noise_;
 };
 
 /**
@@ -237,13 +283,14 @@ class TargetActorValues {
  * The teams are read in place: the spans given to set_teams() must stay valid while
  * next_values() may run.
  *
- * Order of work: every candidate's actions are computed first (with a pool, one task per
- * candidate, each on its own view of its team), then the smoothing noise is drawn for each
- * candidate in team order, then each target head scores all candidates
- * (TwinCritic::target_min_q over several action sets; with a pool, the two heads are two
- * tasks), then the maximum is taken over the candidates in team order. A task computes
- * what the serial order computes, with the same code on its own objects, and every random
- * draw stays on the caller in the serial order, so the values do not depend on the pool.
+ * Order of work: every candidate's actions are computed first, and the smoothing noise
+ * is drawn for each candidate in team order (with a pool, each agent's forward of each
+ * candidate is a task, on its own view of its team, and drawing all the noise is one more,
+ * beside them), then each target head scores all candidates (TwinCritic::target_min_q
+ * over several action sets; with a pool, the two heads are two tasks), then the maximum is
+ * taken over the candidates in team order. A task computes what the serial order computes,
+ * with the same code on its own objects, and the random draws are made by one task in the
+ * serial order, so the values do not depend on the pool.
  *
  * @tparam T scalar type.
  */
@@ -302,7 +349,7 @@ class TeamSetMaxValues {
    * @brief As next_values(critic, batch, d, rng, v), the two target heads as two tasks on
    * `pool` (the same values for any pool size; see the class).
    * @param critic the critic. @param batch the batch. @param d conditioning.
-   * @param rng smoothing noise (drawn on the caller, as without a pool).
+   * @param rng smoothing noise (drawn by one task, in the order used without a pool).
    * @param v output, 1 x n. @param pool runs the heads.
    * @throws ConfigError when no team was set.
    */
@@ -320,16 +367,12 @@ class TeamSetMaxValues {
                         const Eigen::Ref<const MatrixX<T>>& d, Rng& rng,
                         Eigen::Ref<MatrixX<T>> v, parallel::ThreadPool* pool) {
     if (teams_.empty()) throw ConfigError("TeamSetMaxValues::next_values: no teams set");
-    const auto n = batch.next_observations.cols();
     const auto k = teams_.size();
     if (u_.size() < k) u_.resize(k);
     if (q_.size() < k) q_.resize(k);
-    for (std::size_t i = 0; i < k; ++i) {
-      u_[i].resize(static_cast<Eigen::Index>(shape_->action_size()), n);
-      actors_[i].rebind(teams_[i]);
-    }
-    parallel::run(pool, k, [&](std::size_t i, std::size_t) { actors_[i].forward(batch.next_observations, u_[i]); });
-    for (std::size_t i = 0; i < k; ++i) detail::smooth_actions(u_[i], smoothing_, rng);
+    for (std::size_t i = 0; i < k; ++i) actors_[i].rebind(teams_[i]);
+    detail::smoothed_team_actions(std::span<detail::TeamBatchActor<T>>(actors_.data(), k), batch.next_observations,
+                                  std::span<MatrixX<T>>(u_.data(), k), noise_, smoothing_, rng, pool);
     critic.target_min_q(batch.next_states, std::span<const MatrixX<T>>(u_.data(), k), d,
                         std::span<MatrixX<T>>(q_.data(), k), pool);
     for (std::size_t i = 0; i < k; ++i) {
@@ -342,7 +385,7 @@ class TeamSetMaxValues {
   }
 
   std::vector<detail::TeamBatchActor<T>> actors_;  // one per candidate
-  std::vector<MatrixX<T>> u_, q_;  // each candidate's actions and min_j Q'_j
+  std::vector<MatrixX<T>> u_, q_, noise_;  // each candidate's actions, min_j Q'_j and noise
 };
 
 }  // namespace miqd::rl

@@ -135,7 +135,8 @@ class ActorTargets {
                    const Eigen::Ref<const MatrixX<float>>& d, Rng& rng, Eigen::Ref<MatrixX<float>> v) {
     values_->next_values(critic, actor_batch(batch, d), d, rng, v);
   }
-  /// As next_values(critic, batch, d, rng, v), the target heads as two tasks on `pool`.
+  /// As next_values(critic, batch, d, rng, v), the target actors, the noise draws and the
+  /// target heads as tasks on `pool`.
   void next_values(rl::TwinCritic<float>& critic, const rl::Batch<float>& batch,
                    const Eigen::Ref<const MatrixX<float>>& d, Rng& rng, Eigen::Ref<MatrixX<float>> v,
                    parallel::ThreadPool& pool) {
@@ -299,7 +300,8 @@ class ArchiveTargets {
                    const Eigen::Ref<const MatrixX<float>>& d, Rng& rng, Eigen::Ref<MatrixX<float>> v) {
     next_values_impl(critic, batch, d, rng, v, nullptr);
   }
-  /// As next_values(critic, batch, d, rng, v), the target heads as two tasks on `pool`.
+  /// As next_values(critic, batch, d, rng, v), the candidates' actors, the noise draws and
+  /// the target heads as tasks on `pool`.
   void next_values(rl::TwinCritic<float>& critic, const rl::Batch<float>& batch,
                    const Eigen::Ref<const MatrixX<float>>& d, Rng& rng, Eigen::Ref<MatrixX<float>> v,
                    parallel::ThreadPool& pool) {

@@ -81,6 +81,12 @@ class TeamBatchActor {
   // actions (A x n) = [pi_1(o_1); ...; pi_N(o_N)] for observations (O x n); the activations
   // are kept for backward().
   void forward(const Eigen::Ref<const MatrixX<T>>& obs, Eigen::Ref<MatrixX<T>> actions) {
+    check_shapes(obs, actions);
+    for (std::size_t a = 0; a < views_.size(); ++a) forward_agent(a, obs, actions);
+  }
+
+  // Throws DimensionError unless observations (O x n) and actions (A x n) fit the team.
+  void check_shapes(const Eigen::Ref<const MatrixX<T>>& obs, const Eigen::Ref<const MatrixX<T>>& actions) const {
     if (static_cast<std::size_t>(obs.rows()) != shape_->observation_size() ||
         static_cast<std::size_t>(actions.rows()) != shape_->action_size() ||
         actions.cols() != obs.cols()) {
@@ -91,13 +97,16 @@ class TeamBatchActor {
                            " observation rows, " + std::to_string(shape_->action_size()) +
                            " action rows)");
     }
-    for (std::size_t a = 0; a < views_.size(); ++a) {
-      const auto o0 = static_cast<Eigen::Index>(shape_->obs_offset[a]);
-      const auto on = static_cast<Eigen::Index>(shape_->agents[a].input_size());
-      const auto a0 = static_cast<Eigen::Index>(shape_->act_offset[a]);
-      const auto an = static_cast<Eigen::Index>(shape_->agents[a].output_size());
-      actions.middleRows(a0, an) = views_[a].forward_batch(obs.middleRows(o0, on));
-    }
+  }
+
+  // Agent a's rows of forward(obs, actions), of shapes forward() has checked; agents use
+  // workspaces of their own, so different agents may run at the same time.
+  void forward_agent(std::size_t a, const Eigen::Ref<const MatrixX<T>>& obs, Eigen::Ref<MatrixX<T>> actions) {
+    const auto o0 = static_cast<Eigen::Index>(shape_->obs_offset[a]);
+    const auto on = static_cast<Eigen::Index>(shape_->agents[a].input_size());
+    const auto a0 = static_cast<Eigen::Index>(shape_->act_offset[a]);
+    const auto an = static_cast<Eigen::Index>(shape_->agents[a].output_size());
+    actions.middleRows(a0, an) = views_[a].forward_batch(obs.middleRows(o0, on));
   }
 
   // grad (flat team vector) = dL/dtheta for dL/du (A x n) of the last forward().
