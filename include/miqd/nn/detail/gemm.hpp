@@ -13,7 +13,7 @@
  *
  * Where the build targets AVX-512 (examples and benchmarks are built with -march=native),
  * single-precision products with at least 32 output rows go to PackedGemm instead
- * (gemm_kernel.hpp), about 1.3-1.5x Eigen's rate on the critics' and actors' layers
+ * (gemm_kernel.hpp), about 1.4-1.8x Eigen's rate on the critics' and actors' layers
  * (`bench_gemm` measures both side by side). The two paths round differently, so a run's
  * numbers depend on the instruction set the program was built for; within one build they
  * depend on the shapes alone, never on threads.

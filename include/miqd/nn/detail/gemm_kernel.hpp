@@ -1,14 +1,14 @@
 /**
  * @file
- * @brief A packed single-precision matrix product with an AVX-512 micro-kernel, for the
+ * @brief A single-precision matrix product with an AVX-512 micro-kernel, for the
  * 256-wide layers of the critics (miqd::nn::detail::GemmPlan uses it where it applies).
  *
  * Eigen 3.4's kernel for AVX-512 floats computes 48 x 4 blocks of C (12 accumulator
  * registers of 16 floats) and reaches about 140 GFLOP/s per core on 256 x 256 x 256
  * products on the project's machine. This one computes 32 x 12 blocks (24 accumulators,
  * one pair of A loads and 12 broadcasts of B per k), which keeps both FMA pipes busy:
- * `bench_gemm` measures 1.3-1.5x Eigen's rate on the critics' products and on the actors'
- * 64-row ones (86-91 % of the FMA peak on the 256-deep ones).
+ * `bench_gemm` measures 1.4-1.8x Eigen's rate on the critics' products and on the actors'
+ * 64-row ones (90-98 % of the FMA peak on the 256-deep ones).
  *
  * Layout: for each block of KC values of k and each block of MC rows of A, each
  * micro-kernel call multiplies one panel of MR rows of op(A) by NR columns of op(B), both
