@@ -50,11 +50,11 @@ namespace miqd::parallel {
  * loop: a critic's training runs one short loop after another (three per step, a few
  * hundred microseconds each, with a few tens of serial work between them), and waking a
  * sleeping thread and being woken again cost about 25 microseconds a loop on the
- * project's virtual machine, against 2-3 with the spin (`bench_thread_pool`). A thread that finds no loop within `spin` sleeps as before,
- * so an idle pool costs nothing. A pool of more threads than the machine has does not
- * spin, and neither does a pool of one thread (there is no other thread to wait for);
- * processes that share the cores (several runs on one machine) are best given one thread
- * each, or `spin` 0.
+ * project's virtual machine, against 2-3 with the spin (`bench_thread_pool`). A thread
+ * that finds no loop within `spin` sleeps as before, so an idle pool costs nothing. A pool
+ * of more threads than the machine has does not spin, and neither does a pool of one
+ * thread (there is no other thread to wait for); processes that share the cores (several
+ * runs on one machine) are best given one thread each, or `spin` 0.
  *
  * parallel::run() runs the same loop body on a pool or, without one, inline in index
  * order: code that can take an optional pool (the critics' training, for example) has one
