@@ -137,7 +137,7 @@ TEST_CASE("PolicyGradient: results do not depend on the number of threads") {
   const MatrixX<float> parents = random_teams(layout, 7, rng);
   const miqd::Rng root(5);
   MatrixX<float> one(parents.rows(), 7), two(parents.rows(), 7), three(parents.rows(), 7),
-      seq(parents.rows(), 7);
+      four(parents.rows(), 7), seq(parents.rows(), 7);
   {
     miqd::parallel::ThreadPool pool(1);
     pg.apply_batch(root, parents, one, critic, buffer, pool);
@@ -151,10 +151,26 @@ TEST_CASE("PolicyGradient: results do not depend on the number of threads") {
     PolicyGradient<float> fresh(layout, {.steps = 8, .batch_size = 32});
     fresh.apply_batch(root, parents, three, critic, buffer, pool);
   }
+  {
+    // 7 offspring on 4 threads: 4 apart, then 3 step together (their 6 critic halves as
+    // tasks); on 2 and 3 threads a single one is left over.
+    miqd::parallel::ThreadPool pool(4);
+    pg.apply_batch(root, parents, four, critic, buffer, pool);
+  }
   pg.apply_batch(root, parents, seq, critic, buffer);
   CHECK(one == two);
   CHECK(one == three);
+  CHECK(one == four);
   CHECK(one == seq);
+  {
+    // Fewer offspring than threads: all of them step together.
+    miqd::parallel::ThreadPool pool(3);
+    MatrixX<float> first_two(parents.rows(), 2), last_one(parents.rows(), 1);
+    pg.apply_batch(root, parents.leftCols(2), first_two, critic, buffer, pool);
+    CHECK(first_two == one.leftCols(2));
+    pg.apply_batch(root, parents.leftCols(1), last_one, critic, buffer, pool);
+    CHECK(last_one == one.leftCols(1));
+  }
   // Offspring i is apply() with the stream root.split(i).
   VectorX<float> child(parents.rows());
   miqd::Rng r4 = root.split(4);

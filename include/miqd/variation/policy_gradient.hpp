@@ -7,6 +7,7 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <cstddef>
 #include <memory>
 #include <mutex>
@@ -72,6 +73,14 @@ struct PolicyGradientParams {
  * threads nor on scheduling. (Unlike QDax after its PR #224, offspring do not share
  * minibatches: sharing would couple them to their order in the batch.)
  *
+ * **Threads.** Q_1's forward and action gradient, most of a step's work, are computed on
+ * two fixed halves of each batch's columns. The pool's overload gives each thread whole
+ * offspring while they divide evenly among the threads; the offspring left over (B mod
+ * threads of them) then step together, one step of all of them at a time, with their
+ * halves spread over the threads. PGA-ME's three PG offspring on two threads thus take
+ * about 1.6 offspring's time instead of 2. Every offspring computes its halves the same
+ * way on every path, so the children are the same bits however the offspring are run.
+ *
  * The critic and the buffer are only read, so several offspring use them concurrently;
  * neither may be modified while apply_batch() runs.
  *
@@ -131,7 +140,8 @@ class PolicyGradient {
    * @param children output, num_parameters x B; may be the same matrix as `parents`.
    * @param critic the critic (read concurrently).
    * @param buffer the replay buffer (read concurrently).
-   * @param pool the worker threads; one workspace per worker.
+   * @param pool the worker threads; one workspace per worker (or per offspring left over,
+   *        when there are more of those).
    * @param target_descriptors d*_i per column (conditioning_size x B), empty for a plain
    *        critic.
    */
@@ -140,14 +150,17 @@ class PolicyGradient {
                    const rl::ReplayBuffer<T>& buffer, parallel::ThreadPool& pool,
                    const Eigen::Ref<const MatrixX<T>>& target_descriptors = MatrixX<T>()) {
     check_batch(parents, children, critic, buffer, target_descriptors);
-    while (workspaces_.size() < pool.num_threads()) {
-      workspaces_.push_back(std::make_unique<Workspace>(shape_, params_));
+    const std::size_t n = static_cast<std::size_t>(parents.cols()), threads = pool.num_threads();
+    // Whole offspring per thread while they divide evenly; the ones left over (fewer than
+    // the threads) step together, their critic blocks spread over the threads.
+    const std::size_t together = threads > 1 ? n % threads : 0, apart = n - together;
+    reserve_workspaces(std::max(threads, together));
+    if (apart > 0) {
+      pool.parallel_for(apart, [&](std::size_t i, std::size_t worker) {
+        run_column(*workspaces_[worker], rng, i, parents, children, critic, buffer, target_descriptors);
+      });
     }
-    pool.parallel_for(static_cast<std::size_t>(parents.cols()),
-                      [&](std::size_t i, std::size_t worker) {
-                        run_column(*workspaces_[worker], rng, i, parents, children, critic,
-                                   buffer, target_descriptors);
-                      });
+    if (together > 0) run_together(rng, apart, together, parents, children, critic, buffer, target_descriptors, pool);
   }
 
   /**
@@ -282,9 +295,7 @@ class PolicyGradient {
                            ", and the critic's actions " + std::to_string(critic.action_size()) +
                            " the team's " + std::to_string(shape_->action_size()));
     }
-    while (workspaces_.size() < pool.num_threads()) {
-      workspaces_.push_back(std::make_unique<Workspace>(shape_, params_));
-    }
+    reserve_workspaces(pool.num_threads());
     const auto n = static_cast<Eigen::Index>(params_.batch_size);
     const auto s_size = static_cast<Eigen::Index>(S), o_size = static_cast<Eigen::Index>(O);
     pool.parallel_for(static_cast<std::size_t>(parents.cols()), [&](std::size_t i, std::size_t worker) {
@@ -304,6 +315,11 @@ class PolicyGradient {
   }
 
  private:
+  // Q_1's part of every step is computed over this many fixed blocks of the batch's
+  // columns (as the greedy actor's): the blocks of offspring that step together are spread
+  // over the threads, and every offspring computes them the same way, on any path.
+  static constexpr std::size_t critic_blocks = 2;
+
   // Everything one offspring needs, reused from one offspring to the next; its actor views
   // `params` permanently.
   struct Workspace {
@@ -316,12 +332,17 @@ class PolicyGradient {
     VectorX<T> params;
     rl::detail::TeamBatchActor<T> actor;
     nn::Adam<T> adam;
-    std::unique_ptr<rl::CriticActionGradient<T>> qgrad;
+    std::array<std::unique_ptr<rl::CriticActionGradient<T>>, critic_blocks> parts;  // one per block
     const rl::TwinCritic<T>* bound = nullptr;
+    Rng rng;  // the batches' stream of an offspring stepping together with others
     rl::Batch<T> batch;
     rl::detail::ActorStepWorkspace<T> step;
     MatrixX<T> conditioning;
   };
+
+  void reserve_workspaces(std::size_t n) {
+    while (workspaces_.size() < n) workspaces_.push_back(std::make_unique<Workspace>(shape_, params_));
+  }
 
   void check(const rl::TwinCritic<T>& critic, const rl::ReplayBuffer<T>& buffer) const {
     const auto& l = buffer.layout();
@@ -397,32 +418,95 @@ class PolicyGradient {
     });
   }
 
-  // The offspring's params().steps Adam steps; next_batch(k) puts step k's s and o in ws.batch.
-  template <class NextBatch>
-  void run_steps(Workspace& ws, std::span<const T> parent, std::span<T> child, const rl::TwinCritic<T>& critic,
-                 std::span<const T> d, NextBatch&& next_batch) {
+  // Offspring first .. first + count - 1 of apply_batch(), in lockstep on `pool`: each of
+  // their steps is one loop over the offspring (the last step's backward pass and Adam
+  // step, then the next batch and the actors' forward) and one over their critic blocks,
+  // so that even a single offspring keeps every thread busy in the critic's part, which is
+  // most of a step. Offspring c runs in workspaces_[c] throughout, with its own stream.
+  void run_together(const Rng& root, std::size_t first, std::size_t count, const Eigen::Ref<const MatrixX<T>>& parents,
+                    Eigen::Ref<MatrixX<T>>& children, const rl::TwinCritic<T>& critic,
+                    const rl::ReplayBuffer<T>& buffer, const Eigen::Ref<const MatrixX<T>>& descriptors,
+                    parallel::ThreadPool& pool) {
+    const auto p = static_cast<std::size_t>(parents.rows());
+    for (std::size_t c = 0; c < count; ++c) {
+      Workspace& ws = *workspaces_[c];
+      const auto column = static_cast<Eigen::Index>(first + c);
+      ws.rng = root.split(first + c);
+      start(ws, std::span<const T>(parents.col(column).data(), p), critic, descriptor_of(descriptors, column));
+    }
+    // A loop of one offspring runs on the caller: there is nothing to share.
+    auto over_offspring = [&](auto&& f) {
+      if (count == 1) {
+        parallel::run(nullptr, 1, f);
+      } else {
+        pool.parallel_for(count, f);
+      }
+    };
+    const std::size_t steps = params_.steps;
+    for (std::size_t k = 0; k <= steps; ++k) {
+      over_offspring([&](std::size_t c, std::size_t) {
+        Workspace& ws = *workspaces_[c];
+        if (k > 0) end_step(ws);
+        if (k < steps) {
+          buffer.sample(ws.batch, params_.batch_size, ws.rng, rl::Fields::states | rl::Fields::observations);
+          begin_step(ws);
+        }
+      });
+      if (k == steps) break;
+      pool.parallel_for(count * critic_blocks, [&](std::size_t t, std::size_t) {
+        Workspace& ws = *workspaces_[t / critic_blocks];
+        const std::size_t b = t % critic_blocks;
+        rl::detail::actor_step_block(*ws.parts[b], b, ws.batch, ws.conditioning, ws.step);
+      });
+    }
+    for (std::size_t c = 0; c < count; ++c) {
+      const auto column = static_cast<Eigen::Index>(first + c);
+      children.col(column) = workspaces_[c]->params;
+    }
+  }
+
+  // Prepares ws for an offspring: checks, binds the critic, copies the parent, fresh Adam
+  // moments, d* repeated over the batch.
+  void start(Workspace& ws, std::span<const T> parent, const rl::TwinCritic<T>& critic, std::span<const T> d) {
     miqd::detail::check_size("PolicyGradient: parent", parent.size(), shape_->num_parameters());
-    miqd::detail::check_size("PolicyGradient: child", child.size(), shape_->num_parameters());
-    miqd::detail::check_size("PolicyGradient: target descriptor", d.size(),
-                             critic.conditioning_size());
-    if (!ws.qgrad || ws.bound != &critic) {
-      ws.qgrad = std::make_unique<rl::CriticActionGradient<T>>(critic);
+    miqd::detail::check_size("PolicyGradient: target descriptor", d.size(), critic.conditioning_size());
+    if (ws.bound != &critic) {
+      for (auto& part : ws.parts) part = std::make_unique<rl::CriticActionGradient<T>>(critic);
       ws.bound = &critic;
     }
     ws.adam.reset();  // fresh moments for every offspring
     ws.params = ConstVectorMap<T>(parent.data(), static_cast<Eigen::Index>(parent.size()));
-    const auto n = static_cast<Eigen::Index>(params_.batch_size);
     if (!d.empty()) {
       ws.conditioning = ConstVectorMap<T>(d.data(), static_cast<Eigen::Index>(d.size()))
-                            .replicate(1, n);
+                            .replicate(1, static_cast<Eigen::Index>(params_.batch_size));
     } else {
       ws.conditioning.resize(0, 0);
     }
-    std::span<T> theta(ws.params.data(), parent.size());
+  }
+
+  void begin_step(Workspace& ws) {
+    rl::detail::actor_step_begin(ws.actor, ws.batch, ws.step, shape_->action_size(), shape_->num_parameters(),
+                                 critic_blocks);
+  }
+  void end_step(Workspace& ws) {
+    rl::detail::actor_step_end(ws.actor, std::span<T>(ws.params.data(), shape_->num_parameters()), ws.adam,
+                               ws.step);
+  }
+
+  // The offspring's params().steps Adam steps on the calling thread; next_batch(k) puts
+  // step k's s and o in ws.batch.
+  template <class NextBatch>
+  void run_steps(Workspace& ws, std::span<const T> parent, std::span<T> child, const rl::TwinCritic<T>& critic,
+                 std::span<const T> d, NextBatch&& next_batch) {
+    miqd::detail::check_size("PolicyGradient: child", child.size(), shape_->num_parameters());
+    start(ws, parent, critic, d);
     for (std::size_t k = 0; k < params_.steps; ++k) {
       next_batch(k);
-      rl::detail::team_actor_step(ws.actor, *ws.qgrad, ws.batch, ws.conditioning, theta, ws.adam,
-                                  ws.step, shape_->action_size());
+      begin_step(ws);
+      for (std::size_t b = 0; b < critic_blocks; ++b) {
+        rl::detail::actor_step_block(*ws.parts[b], b, ws.batch, ws.conditioning, ws.step);
+      }
+      end_step(ws);
     }
     VectorMap<T>(child.data(), static_cast<Eigen::Index>(child.size())) = ws.params;
   }

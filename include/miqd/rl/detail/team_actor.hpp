@@ -140,44 +140,61 @@ struct ActorStepWorkspace {
 // gradient: the product rule makes the joint gradient exactly the per-agent ones stacked,
 // and Adam is element-wise, so one Adam over the flat vector equals one per agent.
 //
-// The critic's part, Q_1's forward and its action gradient, is column by column: it is
-// computed over parts.size() fixed blocks of the batch's columns, block p by parts[p] (each
-// its own workspace), as tasks on `pool` (inline, in block order, without one). The
-// blocks depend on parts.size() only, never on the pool, so neither do the results.
-// Returns the batch mean of Q_1 before the step (the blocks' means, weighted).
-template <class T, class Optimiser>
-double team_actor_step(TeamBatchActor<T>& actor, std::span<CriticActionGradient<T>* const> parts,
-                       parallel::ThreadPool* pool, const Batch<T>& batch,
-                       const std::type_identity_t<Eigen::Ref<const MatrixX<T>>>& d,
-                       std::type_identity_t<std::span<T>> params, Optimiser& opt, ActorStepWorkspace<T>& ws,
-                       std::size_t action_size) {
+// The step has three parts, so that a caller can interleave the steps of several teams
+// on one pool (PolicyGradient does): actor_step_begin() runs the actors; the critic's
+// part, Q_1's forward and its action gradient, is column by column, and is computed over
+// `blocks` fixed blocks of the batch's columns, block p by actor_step_block(p) (each
+// block its own CriticActionGradient workspace; the blocks in any order, concurrently);
+// actor_step_end() back-propagates g through the actors and takes the optimiser's step.
+// The blocks depend on their number only, never on who runs them, so neither do the
+// results.
+template <class T>
+void actor_step_begin(TeamBatchActor<T>& actor, const Batch<T>& batch, ActorStepWorkspace<T>& ws,
+                      std::size_t action_size, std::size_t num_parameters, std::size_t blocks) {
   const auto n = batch.observations.cols();
-  if (ws.actions.cols() != n) {
+  if (ws.actions.cols() != n || static_cast<std::size_t>(ws.actions.rows()) != action_size) {
     ws.actions.resize(static_cast<Eigen::Index>(action_size), n);
     ws.dq_du.resize(static_cast<Eigen::Index>(action_size), n);
   }
-  if (static_cast<std::size_t>(ws.grad.size()) != params.size()) {
-    ws.grad.resize(static_cast<Eigen::Index>(params.size()));
+  if (static_cast<std::size_t>(ws.grad.size()) != num_parameters) {
+    ws.grad.resize(static_cast<Eigen::Index>(num_parameters));
   }
   actor.forward(batch.observations, ws.actions);
-  const auto blocks = static_cast<Eigen::Index>(parts.size());
-  auto first_column = [&](Eigen::Index p) { return n * p / blocks; };
-  ws.block_means.assign(parts.size(), 0.0);
-  auto block = [&](std::size_t p, std::size_t) {
-    const auto pi = static_cast<Eigen::Index>(p);
-    const Eigen::Index c0 = first_column(pi), cn = first_column(pi + 1) - c0;
-    if (cn == 0) return;
-    const auto s = batch.states.middleCols(c0, cn);
-    const auto u = ws.actions.middleCols(c0, cn);
-    auto g = ws.dq_du.middleCols(c0, cn);
-    ws.block_means[p] = d.size() > 0 ? parts[p]->compute(s, u, d.middleCols(c0, cn), g) : parts[p]->compute(s, u, d, g);
-  };
-  parallel::run(pool, parts.size(), block);
+  ws.block_means.assign(blocks, 0.0);
+}
+
+// First column of block p of `blocks` over n columns.
+inline Eigen::Index actor_step_column(Eigen::Index n, std::size_t p, std::size_t blocks) {
+  return n * static_cast<Eigen::Index>(p) / static_cast<Eigen::Index>(blocks);
+}
+
+// Block p: Q_1's forward and dQ_1/du on the block's columns, after actor_step_begin().
+template <class T>
+void actor_step_block(CriticActionGradient<T>& part, std::size_t p, const Batch<T>& batch,
+                      const std::type_identity_t<Eigen::Ref<const MatrixX<T>>>& d, ActorStepWorkspace<T>& ws) {
+  const std::size_t blocks = ws.block_means.size();
+  const auto n = batch.observations.cols();
+  const Eigen::Index c0 = actor_step_column(n, p, blocks), cn = actor_step_column(n, p + 1, blocks) - c0;
+  if (cn == 0) return;
+  const auto s = batch.states.middleCols(c0, cn);
+  const auto u = ws.actions.middleCols(c0, cn);
+  auto g = ws.dq_du.middleCols(c0, cn);
+  ws.block_means[p] = d.size() > 0 ? part.compute(s, u, d.middleCols(c0, cn), g) : part.compute(s, u, d, g);
+}
+
+// After every block: the actors' backward pass and the optimiser's step on `params`.
+// Returns the batch mean of Q_1 before the step (the blocks' means, weighted).
+template <class T, class Optimiser>
+double actor_step_end(TeamBatchActor<T>& actor, std::type_identity_t<std::span<T>> params, Optimiser& opt,
+                      ActorStepWorkspace<T>& ws) {
+  const auto n = ws.dq_du.cols();
+  const std::size_t blocks = ws.block_means.size();
   double mean_q = ws.block_means[0];
-  if (parts.size() > 1) {
+  if (blocks > 1) {
     mean_q = 0;
-    for (Eigen::Index p = 0; p < blocks; ++p) {
-      mean_q += ws.block_means[static_cast<std::size_t>(p)] * static_cast<double>(first_column(p + 1) - first_column(p));
+    for (std::size_t p = 0; p < blocks; ++p) {
+      mean_q += ws.block_means[p] *
+                static_cast<double>(actor_step_column(n, p + 1, blocks) - actor_step_column(n, p, blocks));
     }
     mean_q /= static_cast<double>(n);
   }
@@ -187,16 +204,17 @@ double team_actor_step(TeamBatchActor<T>& actor, std::span<CriticActionGradient<
   return mean_q;
 }
 
-// As above with the critic's part on one workspace, on the calling thread.
+// The whole step, block p by parts[p], the blocks as tasks on `pool` (inline, in block
+// order, without one). Returns the batch mean of Q_1 before the step.
 template <class T, class Optimiser>
-double team_actor_step(TeamBatchActor<T>& actor, CriticActionGradient<T>& critic_grad,
-                       const Batch<T>& batch,
+double team_actor_step(TeamBatchActor<T>& actor, std::span<CriticActionGradient<T>* const> parts,
+                       parallel::ThreadPool* pool, const Batch<T>& batch,
                        const std::type_identity_t<Eigen::Ref<const MatrixX<T>>>& d,
                        std::type_identity_t<std::span<T>> params, Optimiser& opt, ActorStepWorkspace<T>& ws,
                        std::size_t action_size) {
-  CriticActionGradient<T>* const one[1] = {&critic_grad};
-  return team_actor_step(actor, std::span<CriticActionGradient<T>* const>(one), nullptr, batch, d, params, opt,
-                         ws, action_size);
+  actor_step_begin(actor, batch, ws, action_size, params.size(), parts.size());
+  parallel::run(pool, parts.size(), [&](std::size_t p, std::size_t) { actor_step_block(*parts[p], p, batch, d, ws); });
+  return actor_step_end(actor, params, opt, ws);
 }
 
 }  // namespace miqd::rl::detail
