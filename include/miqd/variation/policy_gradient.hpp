@@ -446,10 +446,12 @@ class PolicyGradient {
     for (std::size_t k = 0; k <= steps; ++k) {
       over_offspring([&](std::size_t c, std::size_t) {
         Workspace& ws = *workspaces_[c];
-        if (k > 0) end_step(ws);
+        // A lone offspring's agents are tasks of their own.
+        parallel::ThreadPool* agents = count == 1 ? &pool : nullptr;
+        if (k > 0) end_step(ws, agents);
         if (k < steps) {
           buffer.sample(ws.batch, params_.batch_size, ws.rng, rl::Fields::states | rl::Fields::observations);
-          begin_step(ws);
+          begin_step(ws, agents);
         }
       });
       if (k == steps) break;
@@ -484,13 +486,13 @@ class PolicyGradient {
     }
   }
 
-  void begin_step(Workspace& ws) {
+  void begin_step(Workspace& ws, parallel::ThreadPool* agents = nullptr) {
     rl::detail::actor_step_begin(ws.actor, ws.batch, ws.step, shape_->action_size(), shape_->num_parameters(),
-                                 critic_blocks);
+                                 critic_blocks, agents);
   }
-  void end_step(Workspace& ws) {
+  void end_step(Workspace& ws, parallel::ThreadPool* agents = nullptr) {
     rl::detail::actor_step_end(ws.actor, std::span<T>(ws.params.data(), shape_->num_parameters()), ws.adam,
-                               ws.step);
+                               ws.step, agents);
   }
 
   // The offspring's params().steps Adam steps on the calling thread; next_batch(k) puts

@@ -112,12 +112,17 @@ class TeamBatchActor {
   // grad (flat team vector) = dL/dtheta for dL/du (A x n) of the last forward().
   void backward(const Eigen::Ref<const MatrixX<T>>& dl_du, std::span<T> grad) {
     miqd::detail::check_size("team actor: gradient", grad.size(), shape_->num_parameters());
-    for (std::size_t a = 0; a < views_.size(); ++a) {
-      const auto a0 = static_cast<Eigen::Index>(shape_->act_offset[a]);
-      const auto an = static_cast<Eigen::Index>(shape_->agents[a].output_size());
-      views_[a].backward(dl_du.middleRows(a0, an),
-                         grad.subspan(shape_->param_offset[a], shape_->agents[a].num_parameters()));
-    }
+    for (std::size_t a = 0; a < views_.size(); ++a) backward_agent(a, dl_du, grad);
+  }
+
+  // Agent a's slice of backward(dl_du, grad), after forward() or forward_agent(a); grad
+  // must hold the whole team (backward() checks it). Different agents may run at the same
+  // time.
+  void backward_agent(std::size_t a, const Eigen::Ref<const MatrixX<T>>& dl_du, std::span<T> grad) {
+    const auto a0 = static_cast<Eigen::Index>(shape_->act_offset[a]);
+    const auto an = static_cast<Eigen::Index>(shape_->agents[a].output_size());
+    views_[a].backward(dl_du.middleRows(a0, an),
+                       grad.subspan(shape_->param_offset[a], shape_->agents[a].num_parameters()));
   }
 
  private:
@@ -147,10 +152,21 @@ struct ActorStepWorkspace {
 // block its own CriticActionGradient workspace; the blocks in any order, concurrently);
 // actor_step_end() back-propagates g through the actors and takes the optimiser's step.
 // The blocks depend on their number only, never on who runs them, so neither do the
-// results.
+// results. Given a pool, the first and last parts run the agents' actors as tasks (each
+// agent's forward and backward touch only its own rows, workspace and slice of the
+// gradient, so the bits are those of the agents in turn).
+
+// Agent a's part of a team-wide pass, for every agent: tasks on `pool`, or inline in
+// agent order without one (or for a single agent, where there is nothing to share).
+template <class F>
+void for_each_agent(parallel::ThreadPool* pool, std::size_t agents, F&& f) {
+  parallel::run(agents > 1 ? pool : nullptr, agents, [&](std::size_t a, std::size_t) { f(a); });
+}
+
 template <class T>
 void actor_step_begin(TeamBatchActor<T>& actor, const Batch<T>& batch, ActorStepWorkspace<T>& ws,
-                      std::size_t action_size, std::size_t num_parameters, std::size_t blocks) {
+                      std::size_t action_size, std::size_t num_parameters, std::size_t blocks,
+                      parallel::ThreadPool* pool = nullptr) {
   const auto n = batch.observations.cols();
   if (ws.actions.cols() != n || static_cast<std::size_t>(ws.actions.rows()) != action_size) {
     ws.actions.resize(static_cast<Eigen::Index>(action_size), n);
@@ -159,7 +175,9 @@ void actor_step_begin(TeamBatchActor<T>& actor, const Batch<T>& batch, ActorStep
   if (static_cast<std::size_t>(ws.grad.size()) != num_parameters) {
     ws.grad.resize(static_cast<Eigen::Index>(num_parameters));
   }
-  actor.forward(batch.observations, ws.actions);
+  actor.check_shapes(batch.observations, ws.actions);
+  for_each_agent(pool, actor.shape().num_agents(),
+                 [&](std::size_t a) { actor.forward_agent(a, batch.observations, ws.actions); });
   ws.block_means.assign(blocks, 0.0);
 }
 
@@ -186,7 +204,7 @@ void actor_step_block(CriticActionGradient<T>& part, std::size_t p, const Batch<
 // Returns the batch mean of Q_1 before the step (the blocks' means, weighted).
 template <class T, class Optimiser>
 double actor_step_end(TeamBatchActor<T>& actor, std::type_identity_t<std::span<T>> params, Optimiser& opt,
-                      ActorStepWorkspace<T>& ws) {
+                      ActorStepWorkspace<T>& ws, parallel::ThreadPool* pool = nullptr) {
   const auto n = ws.dq_du.cols();
   const std::size_t blocks = ws.block_means.size();
   double mean_q = ws.block_means[0];
@@ -199,22 +217,24 @@ double actor_step_end(TeamBatchActor<T>& actor, std::type_identity_t<std::span<T
     mean_q /= static_cast<double>(n);
   }
   ws.dq_du *= T(-1) / static_cast<T>(n);  // dL/du
-  actor.backward(ws.dq_du, std::span<T>(ws.grad.data(), params.size()));
+  const std::span<T> grad(ws.grad.data(), params.size());
+  miqd::detail::check_size("team actor: gradient", grad.size(), actor.shape().num_parameters());
+  for_each_agent(pool, actor.shape().num_agents(), [&](std::size_t a) { actor.backward_agent(a, ws.dq_du, grad); });
   opt.step(params, std::span<const T>(ws.grad.data(), params.size()));
   return mean_q;
 }
 
-// The whole step, block p by parts[p], the blocks as tasks on `pool` (inline, in block
-// order, without one). Returns the batch mean of Q_1 before the step.
+// The whole step, block p by parts[p], the agents' passes and the blocks as tasks on
+// `pool` (inline, in order, without one). Returns the batch mean of Q_1 before the step.
 template <class T, class Optimiser>
 double team_actor_step(TeamBatchActor<T>& actor, std::span<CriticActionGradient<T>* const> parts,
                        parallel::ThreadPool* pool, const Batch<T>& batch,
                        const std::type_identity_t<Eigen::Ref<const MatrixX<T>>>& d,
                        std::type_identity_t<std::span<T>> params, Optimiser& opt, ActorStepWorkspace<T>& ws,
                        std::size_t action_size) {
-  actor_step_begin(actor, batch, ws, action_size, params.size(), parts.size());
+  actor_step_begin(actor, batch, ws, action_size, params.size(), parts.size(), pool);
   parallel::run(pool, parts.size(), [&](std::size_t p, std::size_t) { actor_step_block(*parts[p], p, batch, d, ws); });
-  return actor_step_end(actor, params, opt, ws);
+  return actor_step_end(actor, params, opt, ws, pool);
 }
 
 }  // namespace miqd::rl::detail
