@@ -78,8 +78,9 @@ struct PolicyGradientParams {
  * offspring while they divide evenly among the threads; the offspring left over (B mod
  * threads of them) then step together, one step of all of them at a time, with their
  * halves spread over the threads. PGA-ME's three PG offspring on two threads thus take
- * about 1.6 offspring's time instead of 2. Every offspring computes its halves the same
- * way on every path, so the children are the same bits however the offspring are run.
+ * about 1.7 offspring's time instead of 2 (`bench_pga_me_iteration`). Every offspring
+ * computes its halves the same way on every path, so the children are the same bits
+ * however the offspring are run.
  *
  * The critic and the buffer are only read, so several offspring use them concurrently;
  * neither may be modified while apply_batch() runs.
