@@ -141,8 +141,7 @@ class PolicyGradient {
    * @param children output, num_parameters x B; may be the same matrix as `parents`.
    * @param critic the critic (read concurrently).
    * @param buffer the replay buffer (read concurrently).
-   * @param pool the worker threads; one workspace per worker (or per offspring left over,
-   *        when there are more of those).
+   * @param pool the worker threads; one workspace per worker.
    * @param target_descriptors d*_i per column (conditioning_size x B), empty for a plain
    *        critic.
    */
@@ -155,7 +154,7 @@ class PolicyGradient {
     // Whole offspring per thread while they divide evenly; the ones left over (fewer than
     // the threads) step together, their critic blocks spread over the threads.
     const std::size_t together = threads > 1 ? n % threads : 0, apart = n - together;
-    reserve_workspaces(std::max(threads, together));
+    reserve_workspaces(threads);  // the ones left over are fewer than the threads
     if (apart > 0) {
       pool.parallel_for(apart, [&](std::size_t i, std::size_t worker) {
         run_column(*workspaces_[worker], rng, i, parents, children, critic, buffer, target_descriptors);
@@ -435,20 +434,14 @@ class PolicyGradient {
       ws.rng = root.split(first + c);
       start(ws, std::span<const T>(parents.col(column).data(), p), critic, descriptor_of(descriptors, column));
     }
-    // A loop of one offspring runs on the caller: there is nothing to share.
-    auto over_offspring = [&](auto&& f) {
-      if (count == 1) {
-        parallel::run(nullptr, 1, f);
-      } else {
-        pool.parallel_for(count, f);
-      }
-    };
+    // A lone offspring runs on the caller, its agents as tasks of their own; several run
+    // as tasks, each agent after the other.
+    parallel::ThreadPool* offspring = count > 1 ? &pool : nullptr;
+    parallel::ThreadPool* agents = count > 1 ? nullptr : &pool;
     const std::size_t steps = params_.steps;
     for (std::size_t k = 0; k <= steps; ++k) {
-      over_offspring([&](std::size_t c, std::size_t) {
+      parallel::run(offspring, count, [&](std::size_t c, std::size_t) {
         Workspace& ws = *workspaces_[c];
-        // A lone offspring's agents are tasks of their own.
-        parallel::ThreadPool* agents = count == 1 ? &pool : nullptr;
         if (k > 0) end_step(ws, agents);
         if (k < steps) {
           buffer.sample(ws.batch, params_.batch_size, ws.rng, rl::Fields::states | rl::Fields::observations);
