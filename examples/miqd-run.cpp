@@ -190,6 +190,7 @@ int drive(Algo& algo, const Config& cfg, const std::vector<int>& /*picture_bins*
   run::write_text_atomic(out / "config.json", run::to_json(cfg));
 
   run::Plotter plotter(out);
+  miqd::io::CheckpointWriter checkpoints(checkpoint_path);
   auto save_checkpoint = [&] {
     miqd::io::Checkpoint ck;
     miqd::io::BinaryWriter meta;
@@ -198,16 +199,11 @@ int drive(Algo& algo, const Config& cfg, const std::vector<int>& /*picture_bins*
     miqd::io::BinaryWriter history;
     run::put_rows(history, rows);
     ck.set("metrics", history.take());
-    // The state's size first, then the state into storage of exactly that size: with a
-    // replay buffer of gigabytes, a stream that grew would hold 2.5 copies for a moment.
-    miqd::io::ByteCounter size;
-    algo.save(size);
-    miqd::io::ByteOutput state;
-    state.reserve(size.size());
-    algo.save(state);
-    ck.set("loop", state.take());
     ck.set(run::EliteOrigins::kSection, origins.bytes());
-    miqd::io::write_checkpoint(checkpoint_path, ck);
+    // The loop goes straight into the file: with replay buffers of hundreds of megabytes, a
+    // copy in memory first would cost more than the write itself.
+    const miqd::io::StreamedSection loop{"loop", [&](std::ostream& os) { algo.save(os); }};
+    checkpoints.write(ck, {&loop, 1});
     run::write_archive_folder(out / "archive", algo.archive(), algo.layout(),
                               {cfg.task, cfg.algo, cfg.seed, algo.iteration(), algo.evaluations(), axis_names});
     plotter.update();

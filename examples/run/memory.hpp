@@ -77,9 +77,9 @@ struct MemoryEstimate {
  * the 1-byte mask, two 4-byte and two 8-byte indices), plus a CVT's centroids in two
  * layouts. Replay buffers: full capacity (they grow up to it). Teams: parents and offspring
  * of the larger of a batch and the initial teams. Episodes: the transitions of those teams,
- * recorded step by step. The archive and the replay buffers count twice: while a
- * checkpoint is written its sections hold a saved copy of both (the file is written from
- * them, and the buffers' records straight from their storage: one copy, not more).
+ * recorded step by step. The archive and the replay buffers count twice: a resumed run
+ * holds the checkpoint's saved copy of both while it loads them (writing a checkpoint
+ * holds none: the loop's state is streamed into the file from its own storage).
  */
 inline MemoryEstimate estimate_memory(const MemoryInputs& in) {
   using detail::product;
@@ -89,7 +89,7 @@ inline MemoryEstimate estimate_memory(const MemoryInputs& in) {
   if (in.cvt) archive = detail::plus(archive, product({in.cells, in.descriptor_size, 8}));
   const std::uint64_t teams = std::max(in.batch, in.init_teams);
   MemoryEstimate e;
-  e.parts.push_back({"archive", "--archive", product({archive, 2})});  // and its checkpoint copy
+  e.parts.push_back({"archive", "--archive", product({archive, 2})});  // and its copy on a resume
   e.parts.push_back({"replay buffers", "--algo",
                      product({in.replay_buffers, in.replay_capacity, in.scalars_per_transition, 4, 2})});
   e.parts.push_back({"teams in flight", "--batch, --init-teams", product({teams, in.solution_size, 4, 2})});

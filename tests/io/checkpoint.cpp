@@ -1,13 +1,18 @@
 #include <doctest/doctest.h>
 
+#include <miqd/core/error.hpp>
 #include <miqd/io/binary.hpp>
+#include <miqd/io/byte_stream.hpp>
 #include <miqd/io/checkpoint.hpp>
 #include <miqd/io/file.hpp>
+#include <miqd/io/record.hpp>
 
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
+#include <fstream>
 #include <limits>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -356,3 +361,181 @@ TEST_CASE("checkpoint: a directory or FIFO in place of the file is refused witho
   fs::remove_all(dir);
 }
 #endif
+
+namespace {
+
+/// Bytes that differ from position to position (so a misplaced piece changes the file).
+std::vector<std::uint8_t> pattern(std::size_t n, std::uint32_t seed) {
+  std::vector<std::uint8_t> b(n);
+  for (std::size_t i = 0; i < n; ++i) b[i] = static_cast<std::uint8_t>((i + seed) * 2654435761u >> 13);
+  return b;
+}
+
+}  // namespace
+
+TEST_CASE("CheckpointWriter: streamed sections give the bytes of encode_checkpoint for the same sections") {
+  const fs::path dir = scratch("checkpoint_streamed");
+  const fs::path path = dir / "checkpoint.bin";
+  // A large field (3 MiB + 5, past both the section's and the file's buffers) written as a
+  // record from its storage, between small writes and single characters.
+  const std::vector<std::uint8_t> large = pattern((std::size_t{3} << 20) + 5, 1);
+  const std::vector<std::uint8_t> small = pattern(70000, 2);
+  int calls = 0;
+  auto state = [&](std::ostream& os) {
+    ++calls;
+    os.put('x');
+    os.write(reinterpret_cast<const char*>(small.data()), static_cast<std::streamsize>(small.size()));
+    const std::span<const std::uint8_t> pieces[2] = {std::span<const std::uint8_t>(small).first(9), large};
+    miqd::io::write_record(os, "rl.replay_buffer", 3, pieces);
+    for (char c : std::string("end")) os.put(c);
+  };
+  miqd::io::ByteOutput direct;
+  state(direct);
+  const std::vector<std::uint8_t> state_bytes = direct.take();
+
+  const miqd::io::StreamedSection streamed[2] = {{"state", state},
+                                                 {"tail", [&](std::ostream& os) { os.write("abc", 3); }}};
+  miqd::io::CheckpointWriter writer(path);
+  CHECK(writer.path() == path);
+  calls = 0;
+  writer.write(sample(1), streamed);
+  CHECK(calls == 2);  // sized once, written once
+
+  miqd::io::Checkpoint expected = sample(1);
+  expected.set("state", state_bytes);
+  expected.set("tail", {'a', 'b', 'c'});
+  CHECK(miqd::io::read_file(path) == miqd::io::encode_checkpoint(expected));
+  CHECK(miqd::io::read_checkpoint(path) == expected);
+  // The size pass counted the record's CRC-32 without computing it: same count.
+  miqd::io::ByteCounter counter;
+  state(counter);
+  CHECK(counter.size() == state_bytes.size());
+
+  // Only streamed sections, and none at all, are checkpoints too.
+  writer.write(miqd::io::Checkpoint{}, {streamed + 1, 1});
+  miqd::io::Checkpoint only_tail;
+  only_tail.set("tail", {'a', 'b', 'c'});
+  CHECK(miqd::io::read_checkpoint(path) == only_tail);
+  CHECK(miqd::io::read_checkpoint(dir / "checkpoint.bin.prev") == expected);
+  writer.write(miqd::io::Checkpoint{});
+  CHECK(miqd::io::read_checkpoint(path) == miqd::io::Checkpoint{});
+  fs::remove_all(dir);
+}
+
+TEST_CASE("CheckpointWriter: a streamed section that fails leaves the checkpoint and .prev as they were") {
+  const fs::path dir = two_checkpoints("checkpoint_streamed_fail");
+  const fs::path path = dir / "checkpoint.bin";
+  const fs::path prev = dir / "checkpoint.bin.prev";
+  const auto before = miqd::io::read_file(path), before_prev = miqd::io::read_file(prev);
+  miqd::io::CheckpointWriter writer(path);
+  auto unchanged = [&] {
+    CHECK(miqd::io::read_file(path) == before);
+    CHECK(miqd::io::read_file(prev) == before_prev);
+    CHECK_FALSE(fs::exists(dir / "checkpoint.bin.tmp"));
+  };
+
+  SUBCASE("the state grows between the two passes") {
+    int calls = 0;
+    const miqd::io::StreamedSection grows{"state", [&](std::ostream& os) {
+                                            const std::vector<char> bytes(100 + 10 * calls++, 'a');
+                                            os.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+                                          }};
+    CHECK_THROWS_WITH_AS(writer.write(miqd::io::Checkpoint{}, {&grows, 1}),
+                         doctest::Contains("section 'state': its writer wrote 110 bytes into the file after 100"),
+                         miqd::FormatError);
+    unchanged();
+  }
+  SUBCASE("the writer throws while the file is written") {
+    int calls = 0;
+    const miqd::io::StreamedSection throws{"state", [&](std::ostream& os) {
+                                             os.write("abcdef", 6);
+                                             if (calls++ == 1) throw miqd::DimensionError("a policy of 3 actions, 4 expected");
+                                           }};
+    CHECK_THROWS_WITH_AS(writer.write(sample(3), {&throws, 1}), doctest::Contains("4 expected"), miqd::DimensionError);
+    unchanged();
+  }
+  SUBCASE("names that are empty, too long or taken") {
+    const auto nothing = [](std::ostream&) {};
+    const miqd::io::StreamedSection empty{"", nothing}, taken{"archive", nothing}, twice[2] = {{"x", nothing}, {"x", nothing}},
+        too_long{std::string(256, 'n'), nothing};
+    CHECK_THROWS_WITH_AS(writer.write(sample(3), {&empty, 1}), doctest::Contains("1..255 bytes, got 0"), miqd::ConfigError);
+    CHECK_THROWS_WITH_AS(writer.write(sample(3), {&too_long, 1}), doctest::Contains("got 256"), miqd::ConfigError);
+    CHECK_THROWS_WITH_AS(writer.write(sample(3), {&taken, 1}), doctest::Contains("duplicate section 'archive'"),
+                         miqd::ConfigError);
+    CHECK_THROWS_WITH_AS(writer.write(sample(3), twice), doctest::Contains("duplicate section 'x'"), miqd::ConfigError);
+    unchanged();
+  }
+  // The writer is still usable, and rotation goes on from the file it found.
+  writer.write(sample(7));
+  CHECK(miqd::io::read_checkpoint(path) == sample(7));
+  CHECK(miqd::io::read_file(prev) == before);
+  fs::remove_all(dir);
+}
+
+TEST_CASE("CheckpointWriter: its own last file is kept as .prev; one changed since, only when it is still valid") {
+  const fs::path dir = scratch("checkpoint_writer_rotation");
+  const fs::path path = dir / "checkpoint.bin";
+  const fs::path prev = dir / "checkpoint.bin.prev";
+  miqd::io::CheckpointWriter writer(path);
+  writer.write(sample(1));
+  writer.write(sample(2));
+  CHECK(miqd::io::read_checkpoint(prev) == sample(1));
+
+  SUBCASE("replaced by a damaged file") {
+    auto bytes = miqd::io::read_file(path);
+    bytes[bytes.size() / 2] ^= 0x40;
+    miqd::io::write_file_atomic(path, bytes);
+    writer.write(sample(3));
+    CHECK(miqd::io::read_checkpoint(prev) == sample(1));  // the damaged file is not kept
+  }
+#if MIQD_IO_POSIX
+  SUBCASE("damaged in place (same file, same size)") {
+    {
+      std::fstream f(path, std::ios::in | std::ios::out | std::ios::binary);
+      f.seekp(static_cast<std::streamoff>(fs::file_size(path) / 2));
+      f.put('\x7f');
+    }
+    CHECK_FALSE(miqd::io::is_valid_checkpoint_file(path));
+    writer.write(sample(3));
+    CHECK(miqd::io::read_checkpoint(prev) == sample(1));
+  }
+#endif
+  SUBCASE("replaced by another valid checkpoint") {
+    miqd::io::write_checkpoint(path, sample(8));
+    writer.write(sample(3));
+    CHECK(miqd::io::read_checkpoint(prev) == sample(8));
+  }
+  CHECK(miqd::io::read_checkpoint(path) == sample(3));
+  // A second writer of the same path, which wrote nothing yet, checks the file and keeps it.
+  miqd::io::CheckpointWriter(path).write(sample(4));
+  CHECK(miqd::io::read_checkpoint(prev) == sample(3));
+  fs::remove_all(dir);
+}
+
+TEST_CASE("write_file_atomic_with: the content a function streams, or nothing when it throws") {
+  const fs::path dir = scratch("file_atomic_with");
+  const fs::path path = dir / "state.bin";
+  const std::vector<std::uint8_t> big = pattern((std::size_t{2} << 20) + 3, 5);  // past the 1 MiB buffer
+  miqd::io::write_file_atomic_with(path, [&](std::ostream& os) {
+    os.put('<');
+    os.write(reinterpret_cast<const char*>(big.data()), static_cast<std::streamsize>(big.size()));
+    os.write("12345", 5);
+  });
+  std::vector<std::uint8_t> expected = {'<'};
+  expected.insert(expected.end(), big.begin(), big.end());
+  expected.insert(expected.end(), {'1', '2', '3', '4', '5'});
+  CHECK(miqd::io::read_file(path) == expected);
+
+  CHECK_THROWS_WITH_AS(miqd::io::write_file_atomic_with(
+                           path,
+                           [](std::ostream& os) {
+                             os.write("partial", 7);
+                             throw miqd::FormatError("state: a NaN in the critic");
+                           },
+                           true),
+                       doctest::Contains("NaN in the critic"), miqd::FormatError);
+  CHECK(miqd::io::read_file(path) == expected);
+  CHECK_FALSE(fs::exists(dir / "state.bin.tmp"));
+  CHECK_FALSE(fs::exists(dir / "state.bin.prev"));
+  fs::remove_all(dir);
+}

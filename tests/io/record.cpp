@@ -6,7 +6,9 @@
 #include <miqd/io/checksum.hpp>
 #include <miqd/io/record.hpp>
 
+#include <cstddef>
 #include <cstdint>
+#include <span>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -140,4 +142,31 @@ TEST_CASE("record: large arrays round-trip exactly through a stream") {
   auto r = miqd::io::read_record(ss, "rl.replay_buffer", 1);
   CHECK(r.get_vector<float>() == big);
   r.expect_end();
+}
+
+TEST_CASE("crc32_combine: the CRC-32 of a concatenation from the two parts' values and the second's length") {
+  // RFC 1952's check value, split at every point.
+  const std::string check = "123456789";
+  for (std::size_t at = 0; at <= check.size(); ++at) {
+    CAPTURE(at);
+    const std::string a = check.substr(0, at), b = check.substr(at);
+    CHECK(miqd::io::crc32_combine(miqd::io::crc32(a), miqd::io::crc32(b), b.size()) == 0xCBF43926U);
+  }
+  // Pseudo-random bytes, second parts of 1 byte to 3 MiB + 7 (lengths with many bits set).
+  std::vector<std::uint8_t> bytes((std::size_t{3} << 20) + 7 + 1000);
+  std::uint32_t x = 12345;
+  for (auto& v : bytes) {
+    x = x * 1664525U + 1013904223U;
+    v = static_cast<std::uint8_t>(x >> 24);
+  }
+  const std::span<const std::uint8_t> all(bytes);
+  for (const std::size_t n : {std::size_t{1}, std::size_t{7}, std::size_t{8}, std::size_t{255}, std::size_t{4096},
+                              std::size_t{65537}, (std::size_t{3} << 20) + 7}) {
+    CAPTURE(n);
+    const auto a = all.first(1000), b = all.subspan(1000, n);
+    CHECK(miqd::io::crc32_combine(miqd::io::crc32(a), miqd::io::crc32(b), n) == miqd::io::crc32(b, miqd::io::crc32(a)));
+  }
+  // An empty second part leaves the first value; an empty first part gives the second.
+  CHECK(miqd::io::crc32_combine(0x12345678U, 0, 0) == 0x12345678U);
+  CHECK(miqd::io::crc32_combine(0, miqd::io::crc32(all.first(100)), 100) == miqd::io::crc32(all.first(100)));
 }

@@ -40,7 +40,7 @@ TEST_CASE("run memory: each part is its sizes multiplied out") {
   auto in = pga_me_halfcheetah();
   const auto e = run::estimate_memory(in);
   // Per cell: fitness 8, descriptor and its copy 2 x 2 x 4, solution 400, mask and indices 25;
-  // the archive and the buffers twice: a checkpoint being written holds a copy of both.
+  // the archive and the buffers twice: a resumed run holds the checkpoint's copy of both.
   CHECK(part(e, "archive") == 2 * 1024u * (8 + 16 + 400 + 25));
   CHECK(part(e, "replay buffers") == 2 * 2ull * 1'000'000 * 50 * 4);
   CHECK(part(e, "teams in flight") == 64u * 100 * 4 * 2);  // the larger of batch and init-teams

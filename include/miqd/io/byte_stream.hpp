@@ -63,6 +63,59 @@ class ByteSink : public std::streambuf {
   std::vector<std::uint8_t> bytes_;
 };
 
+/// A stream buffer that gathers small writes in a buffer of its own and hands them on in
+/// blocks (pass_on()); a write that does not fit in what is left of the buffer empties it
+/// and, when it is at least that large, goes on straight from the caller's memory (a
+/// replay buffer's field is not copied through the buffer). Once pass_on() has failed the
+/// stream goes bad.
+class BlockSink : public std::streambuf {
+ public:
+  BlockSink(const BlockSink&) = delete;
+  BlockSink& operator=(const BlockSink&) = delete;
+
+ protected:
+  explicit BlockSink(std::size_t capacity) : buffer_(capacity) { setp(buffer_.data(), buffer_.data() + buffer_.size()); }
+
+  /// Hands `n` bytes on; false when that failed.
+  virtual bool pass_on(const char* s, std::size_t n) = 0;
+
+  /// Hands the buffered bytes on and empties the buffer; false when that failed.
+  bool drain() {
+    const bool ok = pass_on(pbase(), static_cast<std::size_t>(pptr() - pbase()));
+    setp(buffer_.data(), buffer_.data() + buffer_.size());
+    return ok;
+  }
+
+  /// Whether `n` bytes fit in what is left of the buffer.
+  [[nodiscard]] bool fits(std::size_t n) const noexcept { return n < static_cast<std::size_t>(epptr() - pptr()); }
+
+  int_type overflow(int_type c) override {
+    if (!drain()) return traits_type::eof();
+    if (!traits_type::eq_int_type(c, traits_type::eof())) {
+      *pptr() = traits_type::to_char_type(c);
+      pbump(1);
+    }
+    return traits_type::not_eof(c);
+  }
+
+  std::streamsize xsputn(const char* s, std::streamsize n) override {
+    const auto size = static_cast<std::size_t>(n);
+    if (fits(size)) {
+      std::copy(s, s + n, pptr());
+      pbump(static_cast<int>(n));
+      return n;
+    }
+    if (!drain()) return 0;
+    if (size < buffer_.size()) return xsputn(s, n);
+    return pass_on(s, size) ? n : 0;
+  }
+
+  int sync() override { return drain() ? 0 : -1; }
+
+ private:
+  std::vector<char> buffer_;
+};
+
 /// The stream buffer of ByteCounter: counts what is written and keeps nothing.
 class CountingSink : public std::streambuf {
  public:

@@ -17,15 +17,20 @@
  * first section that is missing or incomplete), and a flipped bit fails the CRC-32 of the
  * record that holds it (the message names the section).
  *
- * write_checkpoint() goes through miqd::io::write_file_atomic(): a crash at any moment
- * leaves either the old or the new checkpoint complete at the path, and the previous one
- * stays available as `<path>.prev`. read_latest_checkpoint() falls back to that file when
- * the newest one is missing or damaged.
+ * write_checkpoint() and CheckpointWriter go through miqd::io::write_file_atomic_with(): a
+ * crash at any moment leaves either the old or the new checkpoint complete at the path, and
+ * the previous one stays available as `<path>.prev`. read_latest_checkpoint() falls back to
+ * that file when the newest one is missing or damaged. A CheckpointWriter also takes
+ * sections that are written straight into the file (StreamedSection): a loop with replay
+ * buffers of hundreds of megabytes is saved without a copy of it in memory, and the file
+ * it wrote last is kept as `.prev` without being read back.
  */
 #pragma once
 
 #include <miqd/core/error.hpp>
 #include <miqd/io/binary.hpp>
+#include <miqd/io/byte_stream.hpp>
+#include <miqd/io/checksum.hpp>
 #include <miqd/io/file.hpp>
 #include <miqd/io/record.hpp>
 
@@ -34,6 +39,9 @@
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <optional>
+#include <ostream>
 #include <span>
 #include <string>
 #include <string_view>
@@ -45,6 +53,13 @@ namespace miqd::io {
 
 /// @brief The checkpoint format version this build writes and reads.
 inline constexpr std::uint32_t checkpoint_version = 2;
+
+namespace detail {
+inline void check_section_name(std::string_view name) {
+  if (name.empty() || name.size() > record_max_name)
+    throw ConfigError("Checkpoint: section name must have 1..255 bytes, got " + std::to_string(name.size()));
+}
+}  // namespace detail
 
 /// @brief One named payload of a checkpoint.
 struct CheckpointSection {
@@ -81,8 +96,7 @@ class Checkpoint {
    * @throws miqd::ConfigError when the name is empty or too long.
    */
   void set(std::string name, std::vector<std::uint8_t> payload) {
-    if (name.empty() || name.size() > detail::record_max_name)
-      throw ConfigError("Checkpoint: section name must have 1..255 bytes, got " + std::to_string(name.size()));
+    detail::check_section_name(name);
     for (auto& s : sections_) {
       if (s.name == name) {
         s.payload = std::move(payload);
@@ -139,15 +153,29 @@ inline constexpr std::uint32_t section_version = 1;
 /// version, payload length, payload, CRC-32).
 inline std::uint64_t record_size(std::size_t name, std::uint64_t payload) { return 8 + 2 + name + 4 + 8 + payload + 4; }
 
+/// A section as the table lists it.
+struct TableEntry {
+  std::string_view name;
+  std::uint64_t size;
+};
+
 /// The framed section table that opens a checkpoint file.
-inline std::vector<std::uint8_t> checkpoint_table(const Checkpoint& checkpoint) {
+inline std::vector<std::uint8_t> checkpoint_table(std::span<const TableEntry> entries) {
   RecordWriter table("checkpoint", checkpoint_version);
-  table.put<std::uint32_t>(static_cast<std::uint32_t>(checkpoint.sections().size()));
-  for (const auto& s : checkpoint.sections()) {
-    table.put_string(s.name);
-    table.put<std::uint64_t>(s.payload.size());
+  table.put<std::uint32_t>(static_cast<std::uint32_t>(entries.size()));
+  for (const auto& e : entries) {
+    table.put_string(e.name);
+    table.put<std::uint64_t>(e.size);
   }
   return table.framed();
+}
+
+/// The table entries of in-memory sections.
+inline std::vector<TableEntry> table_entries(const Checkpoint& checkpoint) {
+  std::vector<TableEntry> entries;
+  entries.reserve(checkpoint.sections().size());
+  for (const auto& s : checkpoint.sections()) entries.push_back({s.name, s.payload.size()});
+  return entries;
 }
 }  // namespace detail
 
@@ -157,7 +185,7 @@ inline std::vector<std::uint8_t> checkpoint_table(const Checkpoint& checkpoint) 
  * @return the complete file content.
  */
 inline std::vector<std::uint8_t> encode_checkpoint(const Checkpoint& checkpoint) {
-  std::vector<std::uint8_t> out = detail::checkpoint_table(checkpoint);
+  std::vector<std::uint8_t> out = detail::checkpoint_table(detail::table_entries(checkpoint));
   // One allocation for the whole file, then each section framed straight from its payload.
   std::uint64_t total = out.size();
   for (const auto& s : checkpoint.sections()) total += detail::record_size(s.name.size(), s.payload.size());
@@ -284,37 +312,195 @@ inline bool is_valid_checkpoint_file(const std::filesystem::path& path) {
 }
 
 /**
- * @brief Writes a checkpoint atomically, keeping the one it replaces as `<path>.prev`.
+ * @brief A checkpoint section whose payload a function writes straight into the file
+ * (CheckpointWriter::write()): a state of hundreds of megabytes, such as a loop and its
+ * replay buffers, is saved without a copy of it in memory.
  *
- * Steps: write `<path>.tmp` (the bytes of encode_checkpoint(), section by section from the
- * payloads, without assembling the file in memory); fsync it; hard-link the current
- * `<path>` (if any) to `<path>.prev`; rename the temporary over `<path>`; fsync the folder. On failure the
- * existing checkpoint is untouched.
+ * The function is called twice per write: first into a miqd::io::ByteCounter, for the size
+ * that the section table and the record's header carry before the payload, then into the
+ * file. Both calls must write the same number of bytes, as a state saved twice with no
+ * change in between does; a write that finds otherwise fails, naming the section, and
+ * leaves the previous checkpoint in place.
  *
- * Only a current file that is itself a valid checkpoint is kept as `<path>.prev`. After
+ * @code{.cpp}
+ * const miqd::io::StreamedSection loop{"loop", [&](std::ostream& os) { algo.save(os); }};
+ * writer.write(small_sections, {&loop, 1});
+ * @endcode
+ */
+struct StreamedSection {
+  std::string name{};                          ///< unique within the checkpoint, 1..255 bytes
+  std::function<void(std::ostream&)> write{};  ///< writes the payload into the stream given
+};
+
+namespace detail {
+
+/// The stream a StreamedSection writes into: bytes go on to the file's stream, through a
+/// buffer of 64 KiB (a write at least that large goes straight on), and are counted and
+/// checksummed on the way (the record's CRC-32 continues the one of its header).
+class SectionSink : public BlockSink, public ChecksummingSink {
+ public:
+  SectionSink(std::ostream& out, std::uint32_t crc) : BlockSink(std::size_t{1} << 16), out_(out), crc_(crc) {}
+
+  /// Passes on what is buffered; false when the file's stream failed.
+  bool finish() { return drain(); }
+  /// Bytes passed on so far.
+  [[nodiscard]] std::uint64_t count() const noexcept { return count_; }
+  /// CRC-32 of the header and the bytes passed on so far.
+  [[nodiscard]] std::uint32_t crc() const noexcept { return crc_; }
+
+  /// A piece whose CRC-32 is known (a replay buffer's field in its record): a large one
+  /// goes on with that value combined into the section's, and is not read again.
+  bool put_checksummed(std::span<const std::uint8_t> bytes, std::uint32_t crc) override {
+    const auto n = static_cast<std::streamsize>(bytes.size());
+    if (fits(bytes.size())) return xsputn(reinterpret_cast<const char*>(bytes.data()), n) == n;
+    if (!drain()) return false;
+    crc_ = crc32_combine(crc_, crc, bytes.size());
+    return forward(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+  }
+
+ protected:
+  bool pass_on(const char* s, std::size_t n) override {
+    crc_ = crc32(std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(s), n), crc_);
+    return forward(s, n);
+  }
+
+ private:
+  bool forward(const char* s, std::size_t n) {
+    count_ += n;
+    out_.write(s, static_cast<std::streamsize>(n));
+    return static_cast<bool>(out_);
+  }
+
+  std::ostream& out_;
+  std::uint32_t crc_;
+  std::uint64_t count_ = 0;
+};
+
+/// Owns the sink before the std::ostream base that writes to it is built.
+struct SectionSinkHolder {
+  SectionSinkHolder(std::ostream& out, std::uint32_t crc) : sink(out, crc) {}
+  SectionSink sink;
+};
+
+/// The binary std::ostream over a SectionSink.
+class SectionOutput : private SectionSinkHolder, public std::ostream {
+ public:
+  SectionOutput(std::ostream& out, std::uint32_t crc) : SectionSinkHolder(out, crc), std::ostream(&sink) {}
+  using SectionSinkHolder::sink;
+};
+
+inline void put_bytes(std::ostream& os, std::span<const std::uint8_t> bytes) {
+  os.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+}
+
+}  // namespace detail
+
+/**
+ * @brief Writes the checkpoints of one path, atomically, each keeping the one it replaces
+ * as `<path>.prev`; a section may be written straight into the file (StreamedSection).
+ *
+ * Steps of write(): size the streamed sections (each function into a ByteCounter); write
+ * `<path>.tmp`: the section table, each in-memory section framed from its payload, then
+ * each streamed section's header, the bytes its function writes (checksummed on their way
+ * to the file) and its CRC-32; fsync it; hard-link the current `<path>` (if any) to
+ * `<path>.prev`; rename the temporary over `<path>`; fsync the folder. The file holds the
+ * bytes encode_checkpoint() gives for the same sections in that order, so
+ * read_checkpoint() reads it as any other. On failure the existing checkpoint is untouched.
+ *
+ * Only a current file that is a valid checkpoint is kept as `<path>.prev`. After
  * read_latest_checkpoint() fell back to `.prev` because `<path>` was damaged (or was a
- * FIFO, say), the damaged file is replaced and `.prev`, then the only good copy, stays.
- * The check reads the current file once per write.
+ * FIFO, say), the damaged file is replaced and `.prev`, then the only good copy, stays. A
+ * current file whose miqd::io::FileStamp is the one this writer's last write left is
+ * trusted as written; any other is read once and checked (is_valid_checkpoint_file()).
+ *
+ * @code{.cpp}
+ * miqd::io::CheckpointWriter writer(out / "checkpoint.bin");
+ * miqd::io::Checkpoint small;
+ * small.set("run", run_bytes);
+ * const miqd::io::StreamedSection loop{"loop", [&](std::ostream& os) { algo.save(os); }};
+ * writer.write(small, {&loop, 1});  // every --checkpoint-every iterations
+ * @endcode
+ */
+class CheckpointWriter {
+ public:
+  /// @param path the checkpoint file; its folder must exist when write() is called.
+  explicit CheckpointWriter(std::filesystem::path path) : path_(std::move(path)) {}
+
+  /// @brief The checkpoint file.
+  [[nodiscard]] const std::filesystem::path& path() const noexcept { return path_; }
+
+  /**
+   * @brief Writes a checkpoint of `sections`, then `streamed`, in that order (see the
+   * class comment).
+   * @param sections  the sections held in memory.
+   * @param streamed  the sections written by their functions.
+   * @throws miqd::ConfigError when a streamed section's name is empty, too long or taken;
+   *         miqd::FormatError naming a streamed section whose function wrote another number
+   *         of bytes the second time; miqd::io::IoError when the file system refuses a step;
+   *         or what a section's function throws. The current checkpoint is then untouched.
+   */
+  void write(const Checkpoint& sections, std::span<const StreamedSection> streamed = {}) {
+    std::vector<detail::TableEntry> entries = detail::table_entries(sections);
+    std::vector<std::uint64_t> sizes;
+    for (const auto& s : streamed) {
+      detail::check_section_name(s.name);
+      for (const auto& e : entries)
+        if (e.name == s.name) throw ConfigError("Checkpoint: duplicate section '" + s.name + "'");
+      ByteCounter counter;
+      s.write(counter);
+      sizes.push_back(counter.size());
+      entries.push_back({s.name, counter.size()});
+    }
+    const std::optional<FileStamp> current = file_stamp(path_);
+    const bool keep_previous = (current && current == last_written_) || is_valid_checkpoint_file(path_);
+    const std::vector<std::uint8_t> table = detail::checkpoint_table(entries);
+    write_file_atomic_with(
+        path_,
+        [&](std::ostream& os) {
+          detail::put_bytes(os, table);
+          for (const auto& s : sections.sections()) {
+            const detail::RecordFrame frame = detail::record_frame(s.name, detail::section_version, s.payload);
+            for (const auto* part : {&frame.head, &s.payload, &frame.crc}) detail::put_bytes(os, *part);
+          }
+          for (std::size_t i = 0; i < streamed.size(); ++i) write_streamed(os, streamed[i], sizes[i]);
+        },
+        keep_previous);
+    last_written_ = file_stamp(path_);
+  }
+
+ private:
+  static void write_streamed(std::ostream& os, const StreamedSection& section, std::uint64_t size) {
+    const std::vector<std::uint8_t> head = detail::record_header(section.name, detail::section_version, size);
+    detail::put_bytes(os, head);
+    detail::SectionOutput payload(os, crc32(head));
+    section.write(payload);
+    // When the file's stream failed, write_file_atomic_with() names the cause (a full disk).
+    if (!payload.sink.finish() || !os) return;
+    if (!payload) throw FormatError("checkpoint section '" + section.name + "': its writer left the stream failed");
+    if (payload.sink.count() != size)
+      throw FormatError("checkpoint section '" + section.name + "': its writer wrote " +
+                        std::to_string(payload.sink.count()) + " bytes into the file after " + std::to_string(size) +
+                        " when it was sized (the state changed between the two passes)");
+    BinaryWriter crc;
+    crc.put<std::uint32_t>(payload.sink.crc());
+    detail::put_bytes(os, crc.bytes());
+  }
+
+  std::filesystem::path path_;
+  std::optional<FileStamp> last_written_;
+};
+
+/**
+ * @brief Writes a checkpoint atomically, keeping the one it replaces as `<path>.prev`: a
+ * CheckpointWriter's write() of in-memory sections, by a writer that has written nothing
+ * yet (so the current file is read once and checked before it is kept).
  *
  * @param path        the checkpoint file; its folder must exist.
  * @param checkpoint  the sections.
  * @throws miqd::io::IoError when the file system refuses a step.
  */
 inline void write_checkpoint(const std::filesystem::path& path, const Checkpoint& checkpoint) {
-  const bool keep_previous = is_valid_checkpoint_file(path);
-  // The bytes of encode_checkpoint(), written piece by piece from the sections' payloads:
-  // the file is never assembled in memory (a replay buffer's section can be gigabytes).
-  const std::vector<std::uint8_t> table = detail::checkpoint_table(checkpoint);
-  std::vector<detail::RecordFrame> frames;
-  frames.reserve(checkpoint.sections().size());
-  std::vector<std::span<const std::uint8_t>> pieces = {table};
-  for (const auto& s : checkpoint.sections()) {
-    frames.push_back(detail::record_frame(s.name, detail::section_version, s.payload));
-  }
-  for (std::size_t i = 0; i < frames.size(); ++i) {
-    pieces.insert(pieces.end(), {frames[i].head, checkpoint.sections()[i].payload, frames[i].crc});
-  }
-  write_file_atomic(path, pieces, keep_previous);
+  CheckpointWriter(path).write(checkpoint);
 }
 
 /**

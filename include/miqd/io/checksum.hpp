@@ -85,4 +85,57 @@ inline std::uint32_t crc32(std::string_view text, std::uint32_t crc = 0) noexcep
                crc);
 }
 
+namespace detail {
+
+/// The product a * b mod the CRC-32 polynomial, in the reflected bit order of the CRC's
+/// register (bit 31 holds x^0).
+constexpr std::uint32_t crc32_multiply(std::uint32_t a, std::uint32_t b) noexcept {
+  std::uint32_t product = 0;
+  for (std::uint32_t m = 1U << 31; m != 0; m >>= 1) {
+    if ((a & m) != 0) product ^= b;
+    b = (b & 1U) != 0 ? (b >> 1) ^ 0xEDB88320U : b >> 1;  // b * x
+  }
+  return product;
+}
+
+/// x^(2^k) mod the polynomial for k = 0..66 (x^(8 n) for any 64-bit n), built at compile
+/// time by squaring.
+constexpr std::array<std::uint32_t, 67> make_crc32_powers() noexcept {
+  std::array<std::uint32_t, 67> t{};
+  t[0] = 1U << 30;  // x^1
+  for (std::size_t k = 1; k < t.size(); ++k) t[k] = crc32_multiply(t[k - 1], t[k - 1]);
+  return t;
+}
+
+/// Read-only powers of x for crc32_combine().
+inline constexpr std::array<std::uint32_t, 67> crc32_powers = make_crc32_powers();
+
+}  // namespace detail
+
+/**
+ * @brief The CRC-32 of the concatenation of two byte ranges, from their CRC-32s and the
+ * second one's length: two ranges checksummed apart (or one already checksummed for
+ * another record) need no second pass over their bytes.
+ *
+ * @code{.cpp}
+ * crc32_combine(crc32(a), crc32(b), b.size()) == crc32(b, crc32(a))  // for any a, b
+ * @endcode
+ *
+ * The first CRC's register is advanced over the second range's length in zero bytes, a
+ * multiplication by x^(8 n) modulo the polynomial, assembled from the powers x^(2^k): the
+ * pre- and post-conditioning of the two values cancel.
+ *
+ * @param first   the CRC-32 of the first range.
+ * @param second  the CRC-32 of the second range.
+ * @param length  the second range's length in bytes.
+ * @return the CRC-32 of the first range followed by the second.
+ */
+constexpr std::uint32_t crc32_combine(std::uint32_t first, std::uint32_t second, std::uint64_t length) noexcept {
+  std::uint32_t shift = 1U << 31;  // x^0
+  for (std::size_t k = 3; length != 0; length >>= 1, ++k) {  // 8 n = n << 3
+    if ((length & 1U) != 0) shift = detail::crc32_multiply(detail::crc32_powers[k], shift);
+  }
+  return detail::crc32_multiply(shift, first) ^ second;
+}
+
 }  // namespace miqd::io

@@ -16,6 +16,7 @@
 #pragma once
 
 #include <miqd/core/error.hpp>
+#include <miqd/io/byte_stream.hpp>
 
 #include <cerrno>
 #include <cstddef>
@@ -24,6 +25,9 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <optional>
+#include <ostream>
 #include <span>
 #include <string>
 #include <vector>
@@ -141,24 +145,80 @@ inline std::vector<std::uint8_t> read_file(const std::filesystem::path& path) {
 #endif
 }
 
+namespace detail {
+
+#if MIQD_IO_POSIX
+/// The stream buffer write_file_atomic_with() hands its writer: bytes go to a file
+/// descriptor in blocks of 1 MiB (a BlockSink). A failed write() is kept as its errno.
+class DescriptorSink : public BlockSink {
+ public:
+  explicit DescriptorSink(int fd) : BlockSink(std::size_t{1} << 20), fd_(fd) {}
+
+  /// The errno of the write that failed, or 0.
+  [[nodiscard]] int error() const noexcept { return error_; }
+
+ protected:
+  bool pass_on(const char* s, std::size_t n) override {
+    if (error_ != 0) return false;
+    while (n > 0) {
+      const ::ssize_t k = ::write(fd_, s, n);
+      if (k < 0) {
+        if (errno == EINTR) continue;
+        error_ = errno;
+        return false;
+      }
+      s += k;
+      n -= static_cast<std::size_t>(k);
+    }
+    return true;
+  }
+
+ private:
+  int fd_;
+  int error_ = 0;
+};
+
+/// Owns the sink before the std::ostream base that writes to it is built.
+struct DescriptorSinkHolder {
+  explicit DescriptorSinkHolder(int fd) : sink(fd) {}
+  DescriptorSink sink;
+};
+
+/// The binary std::ostream over a DescriptorSink.
+class DescriptorOutput : private DescriptorSinkHolder, public std::ostream {
+ public:
+  explicit DescriptorOutput(int fd) : DescriptorSinkHolder(fd), std::ostream(&sink) {}
+  /// Writes what is buffered; returns the errno of a failed write, or 0.
+  [[nodiscard]] int finish() {
+    flush();
+    if (sink.error() != 0) return sink.error();
+    return good() ? 0 : EIO;
+  }
+  /// The errno of a write that failed so far, or 0.
+  [[nodiscard]] int error() const noexcept { return sink.error(); }
+};
+#endif
+
+}  // namespace detail
+
 /**
- * @brief Replaces a file's content atomically and durably (see the file comment).
+ * @brief Replaces a file's content atomically and durably with what a function writes
+ * into a binary stream (see the file comment): the content need not exist in memory.
  *
  * @code{.cpp}
- * const std::array<std::span<const std::uint8_t>, 2> pieces = {header, payload};
- * miqd::io::write_file_atomic("out/checkpoint.bin", pieces, true);  // old one -> .prev
+ * miqd::io::write_file_atomic_with("out/state.bin", [&](std::ostream& os) { loop.save(os); });
  * @endcode
  *
  * @param path           the target file; its folder must exist.
- * @param pieces         the new content: the concatenation of these byte ranges, written one
- *                       after the other (a large file need not be assembled in memory).
+ * @param write          writes the new content into the stream it is given (a stream over
+ *                       the temporary file); an exception it throws is passed on.
  * @param keep_previous  keep the file being replaced as `<path>.prev` (replacing an older
  *                       `.prev`); nothing happens to `.prev` when `path` does not exist yet.
- * @throws miqd::io::IoError when any step fails; the target is then left untouched and the
- *         temporary file is removed.
+ * @throws miqd::io::IoError when any step fails, or what `write` throws; the target is then
+ *         left untouched and the temporary file is removed.
  */
-inline void write_file_atomic(const std::filesystem::path& path, std::span<const std::span<const std::uint8_t>> pieces,
-                              bool keep_previous = false) {
+inline void write_file_atomic_with(const std::filesystem::path& path, const std::function<void(std::ostream&)>& write,
+                                   bool keep_previous = false) {
   namespace fs = std::filesystem;
   const fs::path dir = path.parent_path();
   const fs::path tmp = fs::path(path.string() + ".tmp");
@@ -169,22 +229,29 @@ inline void write_file_atomic(const std::filesystem::path& path, std::span<const
   (void)::unlink(tmp.c_str());
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
   if (fd < 0) throw IoError("cannot create '" + tmp.string() + "': " + detail::errno_text(errno));
-  auto fail = [&](const std::string& what, int err) {
+  auto discard = [&] {
     (void)::close(fd);
     (void)::unlink(tmp.c_str());
+  };
+  auto fail = [&](const std::string& what, int err) {
+    discard();
     throw IoError(what + " '" + tmp.string() + "': " + detail::errno_text(err));
   };
-  for (const auto bytes : pieces) {
-    std::size_t done = 0;
-    while (done < bytes.size()) {
-      const ::ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
-      if (n < 0) {
-        if (errno == EINTR) continue;
-        fail("cannot write", errno);
-      }
-      done += static_cast<std::size_t>(n);
+  int written = 0;
+  {
+    detail::DescriptorOutput os(fd);
+    try {
+      write(os);
+      written = os.finish();
+    } catch (...) {
+      // A write the file system refused (a full disk) is the cause of what the writer
+      // threw when its stream went bad: that is what the error names.
+      if (const int err = os.error(); err != 0) fail("cannot write", err);
+      discard();
+      throw;
     }
   }
+  if (written != 0) fail("cannot write", written);
   if (::fsync(fd) != 0) fail("cannot fsync", errno);
   if (::close(fd) != 0) {
     const int err = errno;
@@ -214,13 +281,20 @@ inline void write_file_atomic(const std::filesystem::path& path, std::span<const
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     if (!out) throw IoError("cannot create '" + tmp.string() + "'");
-    for (const auto bytes : pieces)
-      out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
-    out.flush();
-    if (!out) {
+    auto discard = [&] {
       out.close();
       std::error_code ec;
       fs::remove(tmp, ec);
+    };
+    try {
+      write(out);
+    } catch (...) {
+      discard();
+      throw;
+    }
+    out.flush();
+    if (!out) {
+      discard();
       throw IoError("cannot write '" + tmp.string() + "'");
     }
   }
@@ -239,6 +313,33 @@ inline void write_file_atomic(const std::filesystem::path& path, std::span<const
 }
 
 /**
+ * @brief Replaces a file's content atomically and durably (see the file comment).
+ *
+ * @code{.cpp}
+ * const std::array<std::span<const std::uint8_t>, 2> pieces = {header, payload};
+ * miqd::io::write_file_atomic("out/checkpoint.bin", pieces, true);  // old one -> .prev
+ * @endcode
+ *
+ * @param path           the target file; its folder must exist.
+ * @param pieces         the new content: the concatenation of these byte ranges, written one
+ *                       after the other (a large file need not be assembled in memory).
+ * @param keep_previous  keep the file being replaced as `<path>.prev` (replacing an older
+ *                       `.prev`); nothing happens to `.prev` when `path` does not exist yet.
+ * @throws miqd::io::IoError when any step fails; the target is then left untouched and the
+ *         temporary file is removed.
+ */
+inline void write_file_atomic(const std::filesystem::path& path, std::span<const std::span<const std::uint8_t>> pieces,
+                              bool keep_previous = false) {
+  write_file_atomic_with(
+      path,
+      [&](std::ostream& os) {
+        for (const auto bytes : pieces)
+          os.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+      },
+      keep_previous);
+}
+
+/**
  * @brief Replaces a file's content atomically and durably: write_file_atomic() of one piece.
  * @param path           the target file; its folder must exist.
  * @param bytes          the complete new content.
@@ -249,6 +350,52 @@ inline void write_file_atomic(const std::filesystem::path& path, std::span<const
                               bool keep_previous = false) {
   const std::span<const std::uint8_t> pieces[1] = {bytes};
   write_file_atomic(path, std::span<const std::span<const std::uint8_t>>(pieces), keep_previous);
+}
+
+/**
+ * @brief What tells one version of a file from another: its device and inode, size, and
+ * the times of its last modification and of its last status change (the latter cannot be
+ * set back by a user), in nanoseconds.
+ *
+ * Two stamps of a path that are equal name the same file with the same content, unless it
+ * was rewritten in place within one tick of the file system's clock at the same size; a
+ * writer that remembers the stamp of what it wrote need not read it back to trust it.
+ */
+struct FileStamp {
+  std::uint64_t device = 0;      ///< st_dev
+  std::uint64_t inode = 0;       ///< st_ino
+  std::uint64_t size = 0;        ///< st_size, bytes
+  std::int64_t modified_ns = 0;  ///< st_mtim
+  std::int64_t changed_ns = 0;   ///< st_ctim
+
+  /// @brief Equality of every field.
+  friend bool operator==(const FileStamp&, const FileStamp&) = default;
+};
+
+/**
+ * @brief The stamp of a regular file.
+ * @param path the file.
+ * @return its stamp; none when it is missing, is not a regular file, or the platform has
+ *         no POSIX stat (a caller then reads the file to know what it holds).
+ */
+inline std::optional<FileStamp> file_stamp(const std::filesystem::path& path) {
+#if MIQD_IO_POSIX
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) return std::nullopt;
+  auto ns = [](const struct timespec& t) { return std::int64_t{t.tv_sec} * 1'000'000'000 + t.tv_nsec; };
+#if defined(__APPLE__)
+  const struct timespec& modified = st.st_mtimespec;
+  const struct timespec& changed = st.st_ctimespec;
+#else
+  const struct timespec& modified = st.st_mtim;
+  const struct timespec& changed = st.st_ctim;
+#endif
+  return FileStamp{static_cast<std::uint64_t>(st.st_dev), static_cast<std::uint64_t>(st.st_ino),
+                   static_cast<std::uint64_t>(st.st_size), ns(modified), ns(changed)};
+#else
+  (void)path;
+  return std::nullopt;
+#endif
 }
 
 }  // namespace miqd::io

@@ -48,14 +48,17 @@
 
 #include <miqd/core/error.hpp>
 #include <miqd/io/binary.hpp>
+#include <miqd/io/byte_stream.hpp>
 #include <miqd/io/checksum.hpp>
 
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
+#include <ios>
 #include <istream>
 #include <ostream>
 #include <span>
+#include <streambuf>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -124,6 +127,23 @@ inline void append_record(std::vector<std::uint8_t>& out, std::string_view name,
   out.insert(out.end(), frame.crc.begin(), frame.crc.end());
 }
 
+/// A stream buffer that checksums the bytes passing through it (a checkpoint's section
+/// written straight into the file): write_record() hands it each piece of a record with
+/// the CRC-32 it computed for the record anyway, and the sink combines that value
+/// (crc32_combine()) instead of reading the piece a second time.
+/// It is an interface beside std::streambuf: write_record() finds it by a cross-cast.
+class ChecksummingSink {
+ public:
+  /// Writes `bytes`, whose CRC-32 is `crc`; false when the stream below failed.
+  virtual bool put_checksummed(std::span<const std::uint8_t> bytes, std::uint32_t crc) = 0;
+
+ protected:
+  ChecksummingSink() = default;
+  ChecksummingSink(const ChecksummingSink&) = default;
+  ChecksummingSink& operator=(const ChecksummingSink&) = default;
+  ~ChecksummingSink() = default;
+};
+
 /// Owns the payload bytes of a RecordReader; a base class so that it is built before the
 /// BinaryReader that views it (base-from-member).
 struct RecordBytes {
@@ -173,8 +193,9 @@ class RecordWriter : public BinaryWriter {
    */
   void write(std::ostream& os) const {
     const std::vector<std::uint8_t> head = detail::record_header(name_, version_, size());
-    BinaryWriter crc;
-    crc.put<std::uint32_t>(crc32(bytes(), crc32(head)));
+    BinaryWriter crc;  // not computed for a stream that only counts bytes (write_record())
+    const bool counting = dynamic_cast<const detail::CountingSink*>(os.rdbuf()) != nullptr;
+    crc.put<std::uint32_t>(counting ? 0 : crc32(bytes(), crc32(head)));
     for (const auto* part : {&head, &bytes(), &crc.bytes()})
       os.write(reinterpret_cast<const char*>(part->data()), static_cast<std::streamsize>(part->size()));
     if (!os) throw FormatError("record '" + name_ + "': writing to the stream failed");
@@ -188,7 +209,9 @@ class RecordWriter : public BinaryWriter {
 /**
  * @brief Writes one record whose payload is the concatenation of `pieces`, straight from
  * them: the bytes RecordWriter would write for the same payload, without a copy of it (a
- * replay buffer saves its fields from its own storage this way).
+ * replay buffer saves its fields from its own storage this way). Into a
+ * miqd::io::ByteCounter, which keeps no byte, the CRC-32 is not computed: its four bytes
+ * are counted all the same.
  * @param os       the stream.
  * @param name     the record's name (1..255 bytes).
  * @param version  the payload layout's version.
@@ -202,13 +225,30 @@ inline void write_record(std::ostream& os, std::string_view name, std::uint32_t 
   std::uint64_t size = 0;
   for (const auto piece : pieces) size += piece.size();
   const std::vector<std::uint8_t> head = detail::record_header(name, version, size);
-  std::uint32_t crc = crc32(head);
-  for (const auto piece : pieces) crc = crc32(piece, crc);
+  // Each piece is checksummed on its own and the values combined, so that a sink that
+  // checksums what it writes takes them as they are. A stream that only counts bytes (a
+  // ByteCounter sizing a checkpoint section) gets the record's length without its CRC-32:
+  // that pass over a replay buffer would be wasted.
+  std::vector<std::uint32_t> piece_crcs(pieces.size());
+  std::uint32_t crc = 0;
+  if (dynamic_cast<const detail::CountingSink*>(os.rdbuf()) == nullptr) {
+    crc = crc32(head);
+    for (std::size_t i = 0; i < pieces.size(); ++i) {
+      piece_crcs[i] = crc32(pieces[i]);
+      crc = crc32_combine(crc, piece_crcs[i], pieces[i].size());
+    }
+  }
   BinaryWriter tail;
   tail.put<std::uint32_t>(crc);
   os.write(reinterpret_cast<const char*>(head.data()), static_cast<std::streamsize>(head.size()));
-  for (const auto piece : pieces)
-    os.write(reinterpret_cast<const char*>(piece.data()), static_cast<std::streamsize>(piece.size()));
+  auto* checksumming = dynamic_cast<detail::ChecksummingSink*>(os.rdbuf());
+  for (std::size_t i = 0; i < pieces.size() && os; ++i) {
+    if (checksumming != nullptr) {
+      if (!checksumming->put_checksummed(pieces[i], piece_crcs[i])) os.setstate(std::ios_base::badbit);
+    } else {
+      os.write(reinterpret_cast<const char*>(pieces[i].data()), static_cast<std::streamsize>(pieces[i].size()));
+    }
+  }
   os.write(reinterpret_cast<const char*>(tail.bytes().data()), static_cast<std::streamsize>(tail.size()));
   if (!os) throw FormatError("record '" + std::string(name) + "': writing to the stream failed");
 }
