@@ -85,6 +85,9 @@ TEST_CASE("npy: write_npy replaces the file with the encoded bytes") {
   miqd::io::write_npy(p, std::span<const float>(d), {3});
   miqd::io::write_npy(p, std::span<const float>(d), {1, 3});
   CHECK(miqd::io::read_file(p) == miqd::io::encode_npy(std::span<const float>(d), std::vector<std::size_t>{1, 3}));
+  // Three elements for a 2 x 2 shape: refused, and the file stays as it was.
+  CHECK_THROWS_AS(miqd::io::write_npy(p, std::span<const float>(d), {2, 2}), miqd::DimensionError);
+  CHECK(miqd::io::read_file(p) == miqd::io::encode_npy(std::span<const float>(d), std::vector<std::size_t>{1, 3}));
   fs::remove(p);
 }
 

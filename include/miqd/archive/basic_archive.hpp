@@ -496,18 +496,41 @@ std::vector<std::size_t> BasicArchive<T>::nearest(std::span<const float> descrip
 
 template <Tessellation T>
 void BasicArchive<T>::write(std::ostream& os) const {
-  io::RecordWriter w("archive", format_version);
-  w.put(static_cast<std::uint32_t>(T::kind_tag));
-  w.put<std::uint64_t>(solution_size_);
-  tess_.write(w);
-  w.put<std::uint64_t>(occupied_.size());
-  for (const std::size_t c : occupied_) {
-    w.put<std::uint64_t>(c);
-    w.put(fitness_[c]);
-    w.put_array(descriptor(c));
-    w.put_array(solution(c));
+  io::BinaryWriter head;
+  head.put(static_cast<std::uint32_t>(T::kind_tag));
+  head.put<std::uint64_t>(solution_size_);
+  tess_.write(head);
+  head.put<std::uint64_t>(occupied_.size());
+  if constexpr (io::detail::stored_as_is<std::uint64_t> && io::detail::stored_as_is<double> &&
+                io::detail::stored_as_is<float>) {
+    // The elites are written straight from the archive's arrays: a checkpoint makes no
+    // copy of the solutions (tens of megabytes for a full archive of teams).
+    const std::vector<std::uint64_t> cells(occupied_.begin(), occupied_.end());
+    auto bytes = [](const auto* first, std::size_t count) {
+      return std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(first), count * sizeof(*first));
+    };
+    std::vector<std::span<const std::uint8_t>> pieces;
+    pieces.reserve(1 + 4 * cells.size());
+    pieces.push_back(head.bytes());
+    for (std::size_t i = 0; i < cells.size(); ++i) {
+      const std::size_t c = occupied_[i];
+      pieces.push_back(bytes(&cells[i], 1));
+      pieces.push_back(bytes(&fitness_[c], 1));
+      pieces.push_back(bytes(descriptors_.data() + c * dims_, dims_));
+      pieces.push_back(bytes(solutions_.data() + c * solution_size_, solution_size_));
+    }
+    io::write_record(os, "archive", format_version, pieces);
+  } else {
+    io::RecordWriter w("archive", format_version);
+    w.put_bytes(head.bytes());
+    for (const std::size_t c : occupied_) {
+      w.put<std::uint64_t>(c);
+      w.put(fitness_[c]);
+      w.put_array(descriptor(c));
+      w.put_array(solution(c));
+    }
+    w.write(os);
   }
-  w.write(os);
 }
 
 template <Tessellation T>

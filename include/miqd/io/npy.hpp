@@ -109,7 +109,19 @@ std::vector<std::uint8_t> encode_npy(std::span<const T> data, std::span<const st
  */
 template <class T>
 void write_npy(const std::filesystem::path& path, std::span<const T> data, std::span<const std::size_t> shape) {
-  write_file_atomic(path, encode_npy(data, shape));
+  if constexpr (std::endian::native == std::endian::little) {
+    // The elements' bytes are the file's: written from `data`, not from a copy of it.
+    std::size_t count = 1;
+    for (const std::size_t n : shape) count *= n;
+    miqd::detail::check_size("npy: data for the shape", data.size(), count);
+    const std::string header = npy_header<T>(shape);
+    const std::span<const std::uint8_t> pieces[2] = {
+        {reinterpret_cast<const std::uint8_t*>(header.data()), header.size()},
+        {reinterpret_cast<const std::uint8_t*>(data.data()), data.size_bytes()}};
+    write_file_atomic(path, std::span<const std::span<const std::uint8_t>>(pieces));
+  } else {
+    write_file_atomic(path, encode_npy(data, shape));
+  }
 }
 
 /// @brief write_npy() with a braced shape: `write_npy(p, data, {rows, cols})`.
