@@ -12,6 +12,7 @@
 #include <utility>
 
 #include <fcntl.h>
+#include <sched.h>
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -45,17 +46,19 @@ class Plotter {
   Plotter& operator=(const Plotter&) = delete;
   ~Plotter() { reap(true); }
 
-  /// At a checkpoint: starts a drawing unless the previous one is still running.
+  /// At a checkpoint: starts a drawing unless the previous one is still running. It runs
+  /// at idle priority: the drawing takes about a second of a core, which the run's threads
+  /// need, so it gets only the time they leave.
   void update() {
     reap(false);
-    if (pid_ < 0) spawn();
+    if (pid_ < 0) spawn(true);
   }
 
   /// At the end: waits for a running drawing, then draws the final state and waits.
   /// @return true when the pictures are up to date.
   bool finish() {
     reap(true);
-    spawn();
+    spawn(false);
     reap(true);
     return enabled_;
   }
@@ -70,8 +73,13 @@ class Plotter {
                  why.c_str(), python_.c_str(), script_.c_str(), run_.c_str());
   }
 
-  void spawn() {
+  void spawn(bool idle) {
     if (!enabled_) return;
+    if (const int rc = start(idle); rc != 0) disable("cannot start " + python_ + " (" + std::string(std::strerror(rc)) + ")");
+  }
+
+  // Starts the tool; returns posix_spawnp's error, or 0.
+  int start(bool idle) {
     posix_spawn_file_actions_t files;
     posix_spawnattr_t attr;
     posix_spawn_file_actions_init(&files);
@@ -88,11 +96,20 @@ class Plotter {
     const int rc = posix_spawnp(&pid, python_.c_str(), &files, &attr, argv, environ);
     posix_spawn_file_actions_destroy(&files);
     posix_spawnattr_destroy(&attr);
-    if (rc != 0) {
-      disable("cannot start " + python_ + " (" + std::string(std::strerror(rc)) + ")");
-      return;
-    }
+    if (rc != 0) return rc;
     pid_ = pid;
+#ifdef SCHED_IDLE
+    // posix_spawn takes only the real-time policies: the child is moved once started (a
+    // process may lower its own children's policy; where it may not, the drawing runs as
+    // any other process).
+    if (idle) {
+      const sched_param priority{};  // SCHED_IDLE takes priority 0
+      (void)::sched_setscheduler(pid, SCHED_IDLE, &priority);
+    }
+#else
+    (void)idle;
+#endif
+    return 0;
   }
 
   /// Collects a finished drawing (or waits for it when `wait`) and reads its exit status.
