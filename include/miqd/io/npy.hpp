@@ -73,6 +73,17 @@ std::string npy_header(std::span<const std::size_t> shape) {
   return out + dict;
 }
 
+namespace detail {
+/// npy_header() for `data`, after checking that it holds the shape's element count.
+template <class T>
+std::string checked_npy_header(std::span<const T> data, std::span<const std::size_t> shape) {
+  std::size_t count = 1;
+  for (const std::size_t n : shape) count *= n;
+  miqd::detail::check_size("npy: data for the shape", data.size(), count);
+  return npy_header<T>(shape);
+}
+}  // namespace detail
+
 /**
  * @brief A whole `.npy` file in memory.
  * @tparam T float, double or std::int64_t.
@@ -83,10 +94,7 @@ std::string npy_header(std::span<const std::size_t> shape) {
  */
 template <class T>
 std::vector<std::uint8_t> encode_npy(std::span<const T> data, std::span<const std::size_t> shape) {
-  std::size_t count = 1;
-  for (const std::size_t n : shape) count *= n;
-  miqd::detail::check_size("npy: data for the shape", data.size(), count);
-  const std::string header = npy_header<T>(shape);
+  const std::string header = detail::checked_npy_header(data, shape);
   std::vector<std::uint8_t> out(header.size() + data.size() * sizeof(T));
   std::memcpy(out.data(), header.data(), header.size());
   if (!data.empty()) std::memcpy(out.data() + header.size(), data.data(), data.size() * sizeof(T));
@@ -111,10 +119,7 @@ template <class T>
 void write_npy(const std::filesystem::path& path, std::span<const T> data, std::span<const std::size_t> shape) {
   if constexpr (std::endian::native == std::endian::little) {
     // The elements' bytes are the file's: written from `data`, not from a copy of it.
-    std::size_t count = 1;
-    for (const std::size_t n : shape) count *= n;
-    miqd::detail::check_size("npy: data for the shape", data.size(), count);
-    const std::string header = npy_header<T>(shape);
+    const std::string header = detail::checked_npy_header(data, shape);
     const std::span<const std::uint8_t> pieces[2] = {
         {reinterpret_cast<const std::uint8_t*>(header.data()), header.size()},
         {reinterpret_cast<const std::uint8_t*>(data.data()), data.size_bytes()}};
