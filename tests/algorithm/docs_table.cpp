@@ -33,7 +33,7 @@ template <class T>
 std::string doc_name() {
   if constexpr (std::is_same_v<T, GaEmitter>) return "GaEmitter";
   else if constexpr (std::is_same_v<T, PgEmitter<>>) return "PgEmitter<>";
-  else if constexpr (std::is_same_v<T, PgEmitter<intrinsic::Novelty<float>>>) return "PgEmitter<intrinsic::Novelty<float>>";
+  else if constexpr (std::is_same_v<T, PgEmitter<intrinsic::Novelty<float>, RewardUse::replace>>) return "PgEmitter<intrinsic::Novelty<float>, RewardUse::replace>";
   else if constexpr (std::is_same_v<T, DcgEmitter>) return "DcgEmitter";
   else if constexpr (std::is_same_v<T, MiqdEmitter<>>) return "MiqdEmitter<>";
   else if constexpr (std::is_same_v<T, CemEmitter>) return "CemEmitter";

@@ -139,7 +139,7 @@ TEST_CASE("PgEmitter: the novelty critic learns another reward than the quality 
   LoopContext<miqd::test::ToyMe> loop(algo);
   const auto params = miqd::test::toy_qd_pg(0.5);
   miqd::algorithm::PgEmitter<> quality(params);
-  miqd::algorithm::PgEmitter<miqd::intrinsic::Novelty<float>> diversity(params);
+  miqd::algorithm::PgEmitter<miqd::intrinsic::Novelty<float>, miqd::algorithm::RewardUse::replace> diversity(params);
   miqd::Rng setup_q(46), setup_d(46);
   quality.setup(loop.ctx, setup_q);
   diversity.setup(loop.ctx, setup_d);

@@ -8,6 +8,7 @@
 
 #include <array>
 #include <cmath>
+#include <concepts>
 #include <cstddef>
 #include <istream>
 #include <memory>
@@ -41,20 +42,52 @@ namespace miqd::algorithm {
 
 /// @brief How an intrinsic reward I enters the reward r a gradient emitter's critic learns.
 enum class RewardUse {
-  none,     ///< r (no intrinsic reward: PGA-ME, QD-PG's quality critic, MIQD without MI)
-  add,      ///< r + lambda I (MIQD's eq. 8 with MINE)
+  none,     ///< r (no intrinsic reward, intrinsic::None only: PGA-ME, QD-PG's quality critic)
+  add,      ///< r + lambda I (MIQD's eq. 8 with MINE; with intrinsic::None, r: MIQD without MI)
   replace,  ///< I alone (QD-PG's novelty critic)
   scale,    ///< I max(r + offset, 0) (DCG-ME's relabelled reward with BD-distance similarity)
 };
 
-/// @brief Each shipped intrinsic reward's use: None -> none, Novelty -> replace,
-/// BdDistance -> scale, any other (MINE, a user's reward) -> add.
+namespace detail {
+// intrinsic::None of any scalar: the reward that adds nothing.
 template <class I>
-inline constexpr RewardUse default_reward_use =
-    std::is_same_v<I, intrinsic::None<float>>         ? RewardUse::none
-    : std::is_same_v<I, intrinsic::Novelty<float>>    ? RewardUse::replace
-    : std::is_same_v<I, intrinsic::BdDistance<float>> ? RewardUse::scale
-                                                      : RewardUse::add;
+inline constexpr bool is_no_reward = false;
+template <class T>
+inline constexpr bool is_no_reward<intrinsic::None<T>> = true;
+
+// Whether an intrinsic reward compares each transition with the step's target descriptors
+// (its optional `static constexpr bool reads_targets`; a reward that does not say, does not).
+template <class I>
+constexpr bool reads_targets() {
+  if constexpr (requires { { I::reads_targets } -> std::convertible_to<bool>; }) {
+    return I::reads_targets;
+  } else {
+    return false;
+  }
+}
+
+// Where a Conditioning part's targets live (its optional `target_space`; one that does not
+// say gives descriptors in the archive's space).
+template <class C>
+constexpr TargetSpace target_space() {
+  if constexpr (requires { { C::target_space } -> std::convertible_to<TargetSpace>; }) {
+    return C::target_space;
+  } else {
+    return TargetSpace::descriptor;
+  }
+}
+
+// Whether a Target values part looks teams up by the step's target descriptors (its
+// optional `needs_descriptor_targets`).
+template <class V>
+constexpr bool needs_descriptor_targets() {
+  if constexpr (requires { { V::needs_descriptor_targets } -> std::convertible_to<bool>; }) {
+    return V::needs_descriptor_targets;
+  } else {
+    return false;
+  }
+}
+}  // namespace detail
 
 /// @brief Parameters of an intrinsic reward type: its `params_type`, or an empty struct.
 template <class I>
@@ -149,7 +182,19 @@ concept SplitTrainableReward =
  *         step on the critic's batches; one that does not exist is not trained.
  * @tparam Targets an algorithm::TargetValues: whose actions give V(s') (ActorTargets: a
  *         greedy actor, trained and injected; ArchiveTargets: archive teams, eqs. 12-13).
- * @tparam Use how the intrinsic reward enters the reward (default_reward_use).
+ * @tparam Use how the intrinsic reward enters the critic's reward, a required choice:
+ *         RewardUse::none (r; only with intrinsic::None), add (r + lambda I: MIQD),
+ *         replace (I: QD-PG's novelty critic) or scale (I max(r + offset, 0): DCG-ME).
+ *
+ * **Compositions refused at compile time**, each with a static_assert that names the fix:
+ * RewardUse::none with a reward other than intrinsic::None (it would be computed for
+ * nothing); replace or scale with intrinsic::None (the critic would learn 0); a reward that
+ * reads target descriptors (BdDistance, Mine) under a Conditioning that gives none
+ * (Unconditioned); ArchiveTargets under a Conditioning whose targets are not descriptors
+ * of the archive's space (Unconditioned gives none, TransitionTarget's are normalised).
+ * **Refused at construction** (QdLoop's, which calls setup()), with a miqd::ConfigError: a
+ * reward whose params read a stored descriptor (`source`: episode or fragment) that the
+ * Conditioning part does not store.
  *
  * Each iteration, as the loop calls it:
  * - **prepare**: `critic_steps` steps, each on a batch drawn uniformly from the buffer:
@@ -192,15 +237,33 @@ concept SplitTrainableReward =
  * Models algorithm::Emitter; buffer, critic, a learned actor and a learned intrinsic
  * reward are checkpointed with save()/load().
  */
-template <Conditioning Cond, intrinsic::IntrinsicReward Intrinsic, TargetValues Targets,
-          RewardUse Use = default_reward_use<Intrinsic>>
+template <Conditioning Cond, intrinsic::IntrinsicReward Intrinsic, TargetValues Targets, RewardUse Use>
 class GradientEmitter {
+  static_assert(Use != RewardUse::none || detail::is_no_reward<Intrinsic>,
+                "GradientEmitter: RewardUse::none trains the critic on r alone, so this intrinsic reward would "
+                "be computed for nothing: pass intrinsic::None<float>, or say how the reward enters r "
+                "(RewardUse::add: r + lambda I; RewardUse::replace: I; RewardUse::scale: I max(r + offset, 0))");
+  static_assert(!(Use == RewardUse::replace || Use == RewardUse::scale) || !detail::is_no_reward<Intrinsic>,
+                "GradientEmitter: with intrinsic::None, RewardUse::replace and RewardUse::scale train the critic "
+                "on a reward of 0: use RewardUse::none (r alone)");
+  static_assert(!detail::reads_targets<Intrinsic>() || detail::target_space<Cond>() != TargetSpace::none,
+                "GradientEmitter: this intrinsic reward (intrinsic::BdDistance, intrinsic::Mine) compares each "
+                "transition with a target descriptor, and the Conditioning part gives none (Unconditioned): "
+                "condition the critic with BatchTarget<Descriptor> (MIQD) or TransitionTarget (DCG-ME)");
+  static_assert(!detail::needs_descriptor_targets<Targets>() || detail::target_space<Cond>() == TargetSpace::descriptor,
+                "GradientEmitter: ArchiveTargets picks the archive's teams for each target descriptor, in the "
+                "archive's descriptor space; Unconditioned gives no target and TransitionTarget's are normalised "
+                "to [-1, 1]: use BatchTarget<Descriptor> (MIQD's conditioning), or ActorTargets (a trained actor)");
+
  public:
   using conditioning_type = Cond;   ///< what the critic and the offspring are conditioned on
   using intrinsic_type = Intrinsic; ///< the intrinsic reward
   using targets_type = Targets;     ///< whose actions bootstrap the target
   using intrinsic_params_type = intrinsic_params_t<Intrinsic>;  ///< the intrinsic reward's parameters
   static constexpr RewardUse reward_use = Use;  ///< how the intrinsic reward enters r
+  /// Whether the critic's reward is r itself (RewardUse::none, or adding intrinsic::None).
+  static constexpr bool adds_nothing =
+      Use == RewardUse::none || (Use == RewardUse::add && detail::is_no_reward<Intrinsic>);
   /// Whether the intrinsic reward trains (one step per critic step; last_stats().intrinsic).
   static constexpr bool intrinsic_trains =
       detail::SplitTrainableReward<Intrinsic> || intrinsic::TrainableIntrinsicReward<Intrinsic>;
@@ -274,6 +337,9 @@ class GradientEmitter {
       intrinsic_ = std::make_unique<Intrinsic>(intrinsic_params_);
     } else {
       intrinsic_ = std::make_unique<Intrinsic>();
+    }
+    if constexpr (requires { { intrinsic_->params().source } -> std::convertible_to<intrinsic::DescriptorSource>; }) {
+      check_source(intrinsic_->params().source, layout);
     }
     pg_ = std::make_unique<variation::PolicyGradient<float>>(ctx.layout, gp_.policy_gradient);
   }
@@ -362,7 +428,7 @@ class GradientEmitter {
   void critic_rewards(const rl::Batch<float>& batch, const MatrixX<float>& targets, MatrixX<float>& out) const {
     require_setup();
     const auto n = static_cast<Eigen::Index>(batch.size());
-    if constexpr (Use == RewardUse::none) {
+    if constexpr (adds_nothing) {
       out = batch.rewards;
     } else if constexpr (Use == RewardUse::add) {
       out = batch.rewards;
@@ -544,6 +610,29 @@ class GradientEmitter {
     return 0.0;
   }
 
+  // A reward that reads a stored descriptor the Conditioning part does not store would fail
+  // on the first batch with a shape error; say which and how to fix it before any work.
+  static void check_source(intrinsic::DescriptorSource source, const rl::ReplayBufferLayout& layout) {
+    using S = intrinsic::DescriptorSource;
+    if (source == S::episode && layout.episode_descriptor_size == 0) {
+      throw ConfigError(
+          std::string("GradientEmitter: the intrinsic reward reads each transition's episode descriptor (its "
+                      "params' source = DescriptorSource::episode), which this emitter's Conditioning part does not "
+                      "store (TransitionTarget, DCG-ME's, does): ") +
+          (layout.fragment_descriptor_size > 0
+               ? "set source = DescriptorSource::fragment for the per-step descriptors it stores (MIQD's fd_t), "
+                 "or DescriptorSource::feature"
+               : "set source = DescriptorSource::feature, or store per-step descriptors "
+                 "(Unconditioned<descriptor::FragmentDescriptor>) and read them with DescriptorSource::fragment"));
+    }
+    if (source == S::fragment && layout.fragment_descriptor_size == 0) {
+      throw ConfigError(
+          "GradientEmitter: the intrinsic reward reads each transition's per-step descriptor (its params' source = "
+          "DescriptorSource::fragment), which this emitter's Conditioning part does not store (Unconditioned<> "
+          "stores none): use Unconditioned<descriptor::FragmentDescriptor>, or source = DescriptorSource::feature");
+    }
+  }
+
   // Steps 1-4 of a critic step: conditioning (when `condition`), candidates, reward, TD targets.
   template <class Archive>
   void td_targets_impl(const Archive& archive, const rl::Batch<float>& batch, Rng& rng, MatrixX<float>& y,
@@ -555,7 +644,7 @@ class GradientEmitter {
     }
     {
       // r' is the intrinsic reward's forwards, where there is one.
-      PhaseTimer t(times, Use == RewardUse::none ? Phase::targets : Phase::intrinsic);
+      PhaseTimer t(times, adds_nothing ? Phase::targets : Phase::intrinsic);
       critic_rewards(batch, targets_matrix_, rewards_);
     }
     PhaseTimer t(times, Phase::targets);

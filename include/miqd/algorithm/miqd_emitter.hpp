@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <cstddef>
+#include <optional>
 #include <span>
 #include <type_traits>
 #include <vector>
@@ -19,6 +20,7 @@
 #include <miqd/descriptor/concepts.hpp>
 #include <miqd/descriptor/episode.hpp>
 #include <miqd/descriptor/fragment.hpp>
+#include <miqd/intrinsic/bd_distance.hpp>
 #include <miqd/intrinsic/concepts.hpp>
 #include <miqd/intrinsic/mine.hpp>
 #include <miqd/intrinsic/none.hpp>
@@ -60,12 +62,15 @@ struct MiqdEmitterParams {
  * @tparam Descriptor a descriptor::StepDescriptor: what each stored transition is
  *         conditioned on. descriptor::FragmentDescriptor (the paper, eqs. 6-7) or
  *         descriptor::EpisodeDescriptor (the full-episode ablation, Figure 3).
- * @tparam Intrinsic an intrinsic::IntrinsicReward I(s, u; fd*) added to r with weight
- *         `mi_weight`: intrinsic::Mine (the paper, eqs. 8 and 10-11) or intrinsic::None
- *         (the ablation without behavioural reward, Figure 5). A type constructible as
- *         `Intrinsic(x_size, z_size, rng, params.mine)` is built so; any other is
- *         default-constructed. A trainable one takes one step per critic step; one that
- *         does not exist is not trained.
+ * @tparam Intrinsic an intrinsic::IntrinsicReward I(s, u; fd*), always *added* to r with
+ *         weight `mi_weight` (RewardUse::add, eq. 8): intrinsic::Mine (the paper, eqs. 8
+ *         and 10-11), intrinsic::None (the ablation without behavioural reward, Figure 5:
+ *         the critic learns r), intrinsic::BdDistance (a similarity bonus
+ *         exp(-||fd_t - fd*|| / l) instead of the mutual information), intrinsic::Novelty
+ *         or a reward of one's own. Its parameters are the constructor's `intrinsic`
+ *         argument; left out, MINE's are `params.mine` and a reward with a `source` reads
+ *         the stored fragment descriptors fd_t (DescriptorSource::fragment), the per-step
+ *         descriptors this emitter stores. A trainable one takes one step per critic step.
  * @tparam Candidates an algorithm::CandidateTeams: whose target actions give the max in
  *         the target. NearestArchiveTeams (the N_K elites nearest fd*, eq. 13) or
  *         RandomArchiveTeams (N-hat uniform elites, eq. 12; Figure 6's ablation).
@@ -100,10 +105,13 @@ struct MiqdEmitterParams {
 template <descriptor::StepDescriptor Descriptor = descriptor::FragmentDescriptor,
           intrinsic::IntrinsicReward Intrinsic = intrinsic::Mine<float>,
           class Candidates = NearestArchiveTeams>
-class MiqdEmitter : public GradientEmitter<BatchTarget<Descriptor>, Intrinsic, ArchiveTargets<Candidates>> {
+class MiqdEmitter
+    : public GradientEmitter<BatchTarget<Descriptor>, Intrinsic, ArchiveTargets<Candidates>, RewardUse::add> {
  public:
-  /// The GradientEmitter it is.
-  using base_type = GradientEmitter<BatchTarget<Descriptor>, Intrinsic, ArchiveTargets<Candidates>>;
+  /// The GradientEmitter it is: MIQD adds its intrinsic reward, r + lambda I.
+  using base_type = GradientEmitter<BatchTarget<Descriptor>, Intrinsic, ArchiveTargets<Candidates>, RewardUse::add>;
+  /// The intrinsic reward's parameters (intrinsic::MineParams for MINE).
+  using intrinsic_params_type = typename base_type::intrinsic_params_type;
   using descriptor_type = Descriptor;  ///< per-step conditioning of the stored transitions
   using candidates_type = Candidates;  ///< teams whose actions bootstrap the target
 
@@ -111,13 +119,35 @@ class MiqdEmitter : public GradientEmitter<BatchTarget<Descriptor>, Intrinsic, A
    * @param params share, budgets and every open choice of the method.
    * @param descriptor the per-step descriptor (e.g. FragmentDescriptor({.half_window = 25})).
    * @param candidates the target's candidate teams (e.g. NearestArchiveTeams(3)).
+   * @param intrinsic the intrinsic reward's parameters (e.g. intrinsic::BdDistanceParams);
+   *        left out, default_intrinsic_params(params). MINE's batch is the critic's
+   *        whatever they say (it steps on the critic's batches).
    */
   explicit MiqdEmitter(MiqdEmitterParams params = {}, Descriptor descriptor = Descriptor(),
-                       Candidates candidates = Candidates())
+                       Candidates candidates = Candidates(),
+                       std::optional<intrinsic_params_type> intrinsic = std::nullopt)
       : base_type(common(params), BatchTarget<Descriptor>(std::move(descriptor), params.target, params.target_groups),
                   ArchiveTargets<Candidates>(std::move(candidates), params.smoothing),
-                  intrinsic_params(params)),
+                  with_critic_batch(intrinsic ? std::move(*intrinsic) : default_intrinsic_params(params), params)),
         p_(std::move(params)) {}
+
+  /**
+   * @brief The intrinsic reward's parameters when none are given: MINE's `params.mine`;
+   * for a reward whose parameters name a `source`, its defaults reading the stored fragment
+   * descriptors (DescriptorSource::fragment); otherwise its defaults.
+   * @param params the emitter's parameters.
+   */
+  static intrinsic_params_type default_intrinsic_params(const MiqdEmitterParams& params) {
+    if constexpr (std::is_same_v<intrinsic_params_type, intrinsic::MineParams>) {
+      return params.mine;
+    } else if constexpr (requires(intrinsic_params_type p) { p.source = intrinsic::DescriptorSource::fragment; }) {
+      intrinsic_params_type p{};
+      p.source = intrinsic::DescriptorSource::fragment;
+      return p;
+    } else {
+      return {};
+    }
+  }
 
   /// The parameters.
   [[nodiscard]] const MiqdEmitterParams& params() const noexcept { return p_; }
@@ -172,16 +202,13 @@ class MiqdEmitter : public GradientEmitter<BatchTarget<Descriptor>, Intrinsic, A
             .policy_gradient = p.policy_gradient, .intrinsic_weight = p.mi_weight,
             .intrinsic_scale = p.mi_scale};
   }
-  static typename base_type::intrinsic_params_type intrinsic_params(const MiqdEmitterParams& p) {
-    if constexpr (std::is_same_v<typename base_type::intrinsic_params_type, intrinsic::MineParams>) {
+  static intrinsic_params_type with_critic_batch(intrinsic_params_type ip, const MiqdEmitterParams& p) {
+    if constexpr (std::is_same_v<intrinsic_params_type, intrinsic::MineParams>) {
       // MINE takes its step on each critic batch (eqs. 10-11 on the transitions the critic
-      // learns from), so its batch is the critic's whatever p.mine.batch_size says.
-      intrinsic::MineParams mine = p.mine;
-      mine.batch_size = p.batch_size;
-      return mine;
-    } else {
-      return {};
+      // learns from), so its batch is the critic's whatever the MINE parameters say.
+      ip.batch_size = p.batch_size;
     }
+    return ip;
   }
 
   MiqdEmitterParams p_;

@@ -35,16 +35,17 @@ struct PgEmitterParams {
   /// archive would saturate at 2^F entries and the reward become a constant).
   intrinsic::NoveltyParams novelty{.source = intrinsic::DescriptorSource::fragment};
   descriptor::FragmentParams fragments{};  ///< K of the fd_t stored when the Reward reads them
+  double intrinsic_weight = 1.0;     ///< lambda of r + lambda I (RewardUse::add only)
 };
 
 namespace detail {
-// PgEmitter's parts: a Reward other than None replaces r and is scored on stored fd_t.
+// PgEmitter's parts: a Reward other than None enters as Use says and is scored on stored fd_t.
 template <class Reward>
-inline constexpr bool pg_plain = std::is_same_v<Reward, intrinsic::None<float>>;
-template <class Reward>
+inline constexpr bool pg_plain = is_no_reward<Reward>;
+template <class Reward, RewardUse Use>
 using pg_base = GradientEmitter<
     Unconditioned<std::conditional_t<pg_plain<Reward>, NoStepDescriptor, descriptor::FragmentDescriptor>>,
-    Reward, ActorTargets, pg_plain<Reward> ? RewardUse::none : RewardUse::replace>;
+    Reward, ActorTargets, Use>;
 }  // namespace detail
 
 /**
@@ -63,8 +64,8 @@ using pg_base = GradientEmitter<
  * - observe: the transitions of every valid offspring of the batch (genetic ones included,
  *   as PGA-ME does) enter the replay buffer.
  *
- * @tparam Reward what the critic learns from: intrinsic::None (the environment's reward r:
- *         PGA-ME, QD-PG's quality critic) or an IntrinsicReward that *replaces* r, such as
+ * @tparam Reward what the critic learns from besides r: intrinsic::None (the environment's
+ *         reward r alone: PGA-ME, QD-PG's quality critic) or an IntrinsicReward, such as
  *         intrinsic::Novelty, QD-PG's diversity reward (Pierrot et al., 2022, "Diversity
  *         policy gradient for sample efficient quality-diversity optimization", GECCO): the
  *         novelty of each transition's state descriptor against a FIFO archive of those seen
@@ -72,16 +73,26 @@ using pg_base = GradientEmitter<
  *         unvisited behaviours. With a Reward other than None each transition also stores
  *         its fragment descriptor fd_t (K from `fragments`), the continuous per-step
  *         descriptor the novelty is scored on.
+ * @tparam Use how Reward enters the critic's reward, named with it: RewardUse::none for
+ *         intrinsic::None (the default), RewardUse::replace for QD-PG's diversity critic
+ *         (`PgEmitter<intrinsic::Novelty<float>, RewardUse::replace>`: the novelty instead of
+ *         r), RewardUse::add for r + intrinsic_weight I. A Reward other than None with
+ *         RewardUse::none is refused at compile time.
  *
  * @code{.cpp}
  * miqd::algorithm::PgEmitter pg({.share = 0.5, .critic_steps = 300});
  * @endcode
  */
 
-template <intrinsic::IntrinsicReward Reward = intrinsic::None<float>>
-class PgEmitter : public detail::pg_base<Reward> {
+template <intrinsic::IntrinsicReward Reward = intrinsic::None<float>, RewardUse Use = RewardUse::none>
+class PgEmitter : public detail::pg_base<Reward, Use> {
+  static_assert(Use != RewardUse::none || detail::pg_plain<Reward>,
+                "PgEmitter<Reward, Use>: say how Reward enters the critic's reward: "
+                "PgEmitter<intrinsic::Novelty<float>, RewardUse::replace> is QD-PG's diversity critic (the novelty "
+                "instead of r); RewardUse::add gives r + intrinsic_weight I");
+
  public:
-  using base_type = detail::pg_base<Reward>;  ///< the GradientEmitter it is
+  using base_type = detail::pg_base<Reward, Use>;  ///< the GradientEmitter it is
   using reward_type = Reward;  ///< what the critic learns from (None: the environment's r)
 
   /// @param params share, training budget and MATD3 / PG hyper-parameters.
@@ -98,7 +109,7 @@ class PgEmitter : public detail::pg_base<Reward> {
     if (p.matd3.batch_size == 0) throw ConfigError("PgEmitter: matd3.batch_size must be positive");
     return {.share = p.share, .critic_steps = p.critic_steps, .batch_size = p.matd3.batch_size,
             .buffer_capacity = p.buffer_capacity, .critic = p.matd3.critic,
-            .policy_gradient = p.policy_gradient};
+            .policy_gradient = p.policy_gradient, .intrinsic_weight = p.intrinsic_weight};
   }
   static ActorTargetsParams actor(const PgEmitterParams& p) {
     return {.actor = p.matd3.actor, .smoothing = p.matd3.smoothing, .policy_delay = p.matd3.policy_delay,

@@ -31,10 +31,10 @@ namespace miqd::algorithm {
  * @param diversity parameters of the diversity emitter.
  * @param ga parameters of the genetic emitter.
  */
-inline std::tuple<PgEmitter<>, PgEmitter<intrinsic::Novelty<float>>, GaEmitter> qd_pg_emitters(
+inline std::tuple<PgEmitter<>, PgEmitter<intrinsic::Novelty<float>, RewardUse::replace>, GaEmitter> qd_pg_emitters(
     PgEmitterParams quality = {.share = 0.34}, PgEmitterParams diversity = {.share = 0.33},
     GaEmitterParams ga = {.share = 0.33}) {
-  return {PgEmitter<>(std::move(quality)), PgEmitter<intrinsic::Novelty<float>>(std::move(diversity)),
+  return {PgEmitter<>(std::move(quality)), PgEmitter<intrinsic::Novelty<float>, RewardUse::replace>(std::move(diversity)),
           GaEmitter(ga)};
 }
 
@@ -57,7 +57,7 @@ struct QdPgParts {
   using archive_type = Archive;  ///< the elites' container
   /// Quality PG (greedy actor included), diversity PG, genetic.
   using emitters_type =
-      std::tuple<PgEmitter<>, PgEmitter<intrinsic::Novelty<float>>, GaEmitter>;
+      std::tuple<PgEmitter<>, PgEmitter<intrinsic::Novelty<float>, RewardUse::replace>, GaEmitter>;
   /// QDax's shares, both greedy actors injected (qd_pg_emitters()).
   static emitters_type default_emitters() { return qd_pg_emitters(); }
 };

@@ -76,6 +76,9 @@ class BdDistance {
   using matrix_type = MatrixX<T>;
   /// Hyper-parameter type.
   using params_type = BdDistanceParams;
+  /// rewards() compares each transition with the target descriptors (a gradient emitter
+  /// refuses a Conditioning part that gives none).
+  static constexpr bool reads_targets = true;
 
   /// @brief A reward with the default hyper-parameters (lengthscale 0.1, episode descriptors).
   BdDistance() : BdDistance(params_type{}) {}

@@ -38,6 +38,10 @@ namespace miqd::intrinsic {
  *   rewards() twice gives the same values, and it consumes no randomness.
  * - The reward is the *unscaled* term: the caller applies its weight (MIQD's lambda in
  *   y = r + lambda I(s,u;fd*) + gamma ...).
+ * - Optional: `static constexpr bool reads_targets = true` says that the reward depends on
+ *   `targets` (BdDistance, Mine), so that algorithm::GradientEmitter refuses, at compile
+ *   time, a conditioning that gives none; `params().source` (a DescriptorSource) names the
+ *   stored descriptor it reads, checked against what the emitter stores at its setup.
  *
  * @see intrinsic::None, intrinsic::BdDistance, intrinsic::Novelty, intrinsic::Mine,
  *      TrainableIntrinsicReward

@@ -153,6 +153,9 @@ class Mine {
   using matrix_type = MatrixX<T>;
   /// Hyper-parameter type.
   using params_type = MineParams;
+  /// rewards() compares each transition with the target descriptors (a gradient emitter
+  /// refuses a Conditioning part that gives none).
+  static constexpr bool reads_targets = true;
 
   /**
    * @brief A freshly initialised estimator (PyTorch-default uniform fan-in weights).

@@ -7,6 +7,8 @@
 #include <cmath>
 #include <cstddef>
 #include <set>
+#include <string>
+#include <initializer_list>
 #include <span>
 #include <tuple>
 #include <utility>
@@ -17,12 +19,16 @@
 #include <miqd/algorithm/gradient/target_values.hpp>
 #include <miqd/algorithm/gradient_emitter.hpp>
 #include <miqd/algorithm/ga_emitter.hpp>
+#include <miqd/algorithm/miqd.hpp>
 #include <miqd/algorithm/qd_loop.hpp>
 #include <miqd/descriptor/episode.hpp>
 #include <miqd/descriptor/fragment.hpp>
 #include <miqd/env/coop_point.hpp>
 #include <miqd/env/rollout.hpp>
 #include <miqd/intrinsic/bd_distance.hpp>
+#include <miqd/intrinsic/none.hpp>
+#include <miqd/intrinsic/novelty.hpp>
+#include <miqd/rl/conditioned_actor.hpp>
 #include <miqd/parallel/thread_pool.hpp>
 #include <miqd/rl/replay_buffer.hpp>
 #include <miqd/rl/twin_critic.hpp>
@@ -437,12 +443,8 @@ TEST_CASE("ActorTargets: the delayed actor step, the target critic's schedule an
 
 namespace {
 
-// MIQD's conditioning and neighbour targets with a BD-distance bonus instead of MINE: a
-// combination no preset builds, r' = r + lambda exp(-||fd_t - fd*|| / l).
-using BdMiqdEmitter = alg::GradientEmitter<alg::BatchTarget<miqd::descriptor::FragmentDescriptor>,
-                                           miqd::intrinsic::BdDistance<float>,
-                                           alg::ArchiveTargets<alg::NearestArchiveTeams>>;
-static_assert(BdMiqdEmitter::reward_use == alg::RewardUse::scale);  // BdDistance's default use
+// MIQD's conditioning and neighbour targets with a BD-distance bonus instead of MINE,
+// r' = r + lambda exp(-||fd_t - fd*|| / l), spelled as GradientEmitter parts.
 using BdBonusEmitter = alg::GradientEmitter<alg::BatchTarget<miqd::descriptor::FragmentDescriptor>,
                                             miqd::intrinsic::BdDistance<float>,
                                             alg::ArchiveTargets<alg::NearestArchiveTeams>, alg::RewardUse::add>;
@@ -533,4 +535,144 @@ TEST_CASE("GradientEmitter: IntrinsicScale::reward_std rescales the added reward
     bonus[k] = r(0, i) - rr[k];
   }
   CHECK(sd(bonus) == miqd::test::rel(0.5 * sd(rr), 1e-3));
+}
+
+namespace {
+
+// MIQD's emitter with the BD-distance bonus in place of MINE, as MiqdParts composes it.
+using MiqdBdParts = alg::MiqdParts<miqd::env::CoopPoint, miqd::archive::Grid, miqd::descriptor::FragmentDescriptor,
+                                   miqd::intrinsic::BdDistance<float>>;
+static_assert(MiqdBdParts::gradient_emitter_type::reward_use == alg::RewardUse::add);  // MIQD adds, whatever I is
+
+// A BD-distance bonus reading episode descriptors that MIQD's conditioning does not store.
+using EpisodeBdEmitter = alg::GradientEmitter<alg::BatchTarget<miqd::descriptor::FragmentDescriptor>,
+                                              miqd::intrinsic::BdDistance<float>,
+                                              alg::ArchiveTargets<alg::NearestArchiveTeams>, alg::RewardUse::add>;
+struct EpisodeBdParts {
+  using environment_type = miqd::env::CoopPoint;
+  using archive_type = miqd::archive::Grid;
+  using emitters_type = std::tuple<alg::GaEmitter, EpisodeBdEmitter>;
+};
+
+// A novelty critic scored on per-step descriptors of a plain critic that stores none.
+using PlainNoveltyEmitter = alg::GradientEmitter<alg::Unconditioned<>, miqd::intrinsic::Novelty<float>,
+                                                 alg::ActorTargets, alg::RewardUse::replace>;
+struct PlainNoveltyParts {
+  using environment_type = miqd::env::CoopPoint;
+  using archive_type = miqd::archive::Grid;
+  using emitters_type = std::tuple<alg::GaEmitter, PlainNoveltyEmitter>;
+};
+
+// A descriptor-conditioned greedy actor on MIQD's conditioning: trained on Q(s, pi(o | fd*), fd*)
+// and injected with an elite's descriptor folded in.
+using BatchActorEmitter = alg::GradientEmitter<alg::BatchTarget<miqd::descriptor::FragmentDescriptor>,
+                                               miqd::intrinsic::None<float>, alg::ActorTargets, alg::RewardUse::none>;
+struct BatchActorParts {
+  using environment_type = miqd::env::CoopPoint;
+  using archive_type = miqd::archive::Grid;
+  using emitters_type = std::tuple<alg::GaEmitter, BatchActorEmitter>;
+};
+
+alg::GradientEmitterParams toy_gradient_params() {
+  const auto mi = miqd::test::toy_miqd();
+  return {.share = 0.5, .critic_steps = 20, .batch_size = 64, .buffer_capacity = 100000, .critic = mi.critic,
+          .policy_gradient = mi.policy_gradient, .intrinsic_weight = 0.5};
+}
+
+}  // namespace
+
+TEST_CASE("MiqdEmitter with intrinsic::BdDistance: builds its reward on the stored fragments, adds it, in a loop") {
+  auto mi = miqd::test::toy_miqd();
+  mi.mi_weight = 0.5;
+  // Left out, the reward's parameters read the fragments MIQD stores.
+  const auto defaults = MiqdBdParts::gradient_emitter_type::default_intrinsic_params(mi);
+  CHECK(defaults.source == miqd::intrinsic::DescriptorSource::fragment);
+  CHECK(defaults.lengthscale == 0.1);
+  MiqdBdParts::gradient_emitter_type bd(mi, miqd::test::toy_fragments(), alg::NearestArchiveTeams(3),
+                                        miqd::intrinsic::BdDistanceParams{
+                                            .lengthscale = 0.25, .source = miqd::intrinsic::DescriptorSource::fragment});
+  alg::QdLoop<MiqdBdParts> algo(miqd::test::toy_loop(93), miqd::env::CoopPoint{}, miqd::test::toy_grid(),
+                                alg::miqd_emitters(std::move(bd)));
+  algo.initialise();
+  for (int i = 0; i < 3; ++i) algo.step();
+  const auto& e = std::get<1>(algo.emitters());
+  CHECK(e.intrinsic().params().lengthscale == 0.25);  // the parameters given reach the reward
+  CHECK(e.last_stats().critic_steps == 40);
+  CHECK(std::isfinite(e.last_stats().critic_loss));
+  miqd::rl::Batch<float> batch;
+  miqd::Rng rng(5);
+  e.buffer().sample(batch, 16, rng);
+  MatrixX<float> target(2, 1);
+  target << 0.3f, 0.7f;
+  MatrixX<float> r;
+  e.critic_rewards(batch, target, r);
+  REQUIRE(r.cols() == 16);
+  for (Eigen::Index i = 0; i < 16; ++i) {
+    const double dist = (batch.fragment_descriptors.col(i).cast<double>() - target.col(0).cast<double>()).norm();
+    CHECK(r(0, i) == doctest::Approx(batch.rewards(0, i) + 0.5 * std::exp(-dist / 0.25)).epsilon(1e-5).scale(0));
+  }
+
+  // The bundle's own default emitters compose and run too.
+  auto toy = miqd::test::toy_loop(94);
+  alg::QdLoop<MiqdBdParts> plain(toy, miqd::env::CoopPoint{}, miqd::test::toy_grid());
+  CHECK(std::get<1>(plain.emitters()).intrinsic().params().source == miqd::intrinsic::DescriptorSource::fragment);
+}
+
+TEST_CASE("GradientEmitter: a reward reading a descriptor the conditioning does not store is refused at construction") {
+  const auto has = [](const std::string& what, std::initializer_list<const char*> parts) {
+    for (const char* p : parts) {
+      if (what.find(p) == std::string::npos) return false;
+    }
+    return true;
+  };
+  // BdDistance's own default source is the episode descriptor, which BatchTarget does not store.
+  EpisodeBdEmitter episode(toy_gradient_params(), alg::BatchTarget<miqd::descriptor::FragmentDescriptor>(miqd::test::toy_fragments()),
+                           alg::ArchiveTargets<alg::NearestArchiveTeams>(alg::NearestArchiveTeams(3)), {});
+  std::string message;
+  try {
+    alg::QdLoop<EpisodeBdParts> algo(miqd::test::toy_loop(95), miqd::env::CoopPoint{}, miqd::test::toy_grid(),
+                                     {alg::GaEmitter({.share = 0.5}), std::move(episode)});
+  } catch (const miqd::ConfigError& e) {
+    message = e.what();
+  }
+  CHECK(has(message, {"episode descriptor", "DescriptorSource::episode", "set source = DescriptorSource::fragment"}));
+
+  PlainNoveltyEmitter novelty(toy_gradient_params(), alg::Unconditioned<>(), alg::ActorTargets(),
+                              {.source = miqd::intrinsic::DescriptorSource::fragment});
+  message.clear();
+  try {
+    alg::QdLoop<PlainNoveltyParts> algo(miqd::test::toy_loop(96), miqd::env::CoopPoint{}, miqd::test::toy_grid(),
+                                        {alg::GaEmitter({.share = 0.5}), std::move(novelty)});
+  } catch (const miqd::ConfigError& e) {
+    message = e.what();
+  }
+  CHECK(has(message, {"per-step descriptor", "Unconditioned<descriptor::FragmentDescriptor>"}));
+
+  // The same novelty critic on the features stores nothing more and runs.
+  PlainNoveltyEmitter on_features(toy_gradient_params(), alg::Unconditioned<>(), alg::ActorTargets(),
+                                  {.source = miqd::intrinsic::DescriptorSource::feature});
+  alg::QdLoop<PlainNoveltyParts> algo(miqd::test::toy_loop(97), miqd::env::CoopPoint{}, miqd::test::toy_grid(),
+                                      {alg::GaEmitter({.share = 0.5}), std::move(on_features)});
+  algo.initialise();
+  algo.step();
+  algo.step();
+  CHECK(std::get<1>(algo.emitters()).last_stats().critic_steps == 20);
+}
+
+TEST_CASE("ActorTargets over BatchTarget: a conditioned actor, injected with an elite's descriptor folded in") {
+  BatchActorEmitter e(toy_gradient_params(), alg::BatchTarget<miqd::descriptor::FragmentDescriptor>(miqd::test::toy_fragments()),
+                      alg::ActorTargets({.injection = alg::Injection::one_per_batch}));
+  alg::QdLoop<BatchActorParts> algo(miqd::test::toy_loop(98), miqd::env::CoopPoint{}, miqd::test::toy_grid(),
+                                    {alg::GaEmitter({.share = 0.5}), std::move(e)});
+  algo.initialise();
+  alg::IterationStats s;
+  for (int i = 0; i < 3; ++i) s = algo.step();
+  const auto& g = std::get<1>(algo.emitters());
+  CHECK(g.last_stats().actor_steps == 10);  // every policy_delay = 2 of 20 critic steps
+  // The actor reads [o_a; fd*]: F = 2 more inputs per agent than the archive's teams.
+  const auto& actor_layout = g.targets().actor_layout();
+  CHECK(actor_layout.num_parameters() == miqd::rl::conditioned_layout(algo.layout(), 2).num_parameters());
+  CHECK(actor_layout.num_parameters() > algo.layout().num_parameters());
+  CHECK(s.per_emitter.at(1).offspring == 4);
+  CHECK(s.per_emitter.at(1).invalid == 0);
 }

@@ -53,6 +53,11 @@ namespace miqd::algorithm {
  *
  * Semantics: randomness only from the `rng` given; `record` stores every step of a valid
  * episode.
+ *
+ * A part may say where the targets of condition() live, `static constexpr TargetSpace
+ * target_space` (one that does not say gives descriptors of the archive's space): a
+ * GradientEmitter refuses at compile time the parts that cannot use them (a reward that
+ * reads targets under TargetSpace::none, archive teams looked up by normalised targets).
  */
 template <class C>
 concept Conditioning =
@@ -62,6 +67,13 @@ concept Conditioning =
       { cc.conditioning_size(f) } -> std::convertible_to<std::size_t>;
       c.condition(batch, rng, m, m);
     };
+
+/// @brief Where the target descriptors a Conditioning part gives live.
+enum class TargetSpace {
+  none,        ///< it gives none (a plain critic Q(s, u))
+  descriptor,  ///< descriptors of the archive's space (MIQD's fd*)
+  normalised,  ///< descriptors mapped to [-1, 1] over the descriptor box (DCG-ME's d')
+};
 
 /// @brief A StepDescriptor slot left empty: transitions store no per-step descriptor.
 struct NoStepDescriptor {};
@@ -95,6 +107,8 @@ void per_step_descriptors(D& d, const Result& r, MatrixX<float>& out) {
 template <class StepDescriptor = NoStepDescriptor>
 class Unconditioned {
  public:
+  /// No target descriptors.
+  static constexpr TargetSpace target_space = TargetSpace::none;
   /// @param descriptor the per-step descriptor stored with each transition.
   explicit Unconditioned(StepDescriptor descriptor = StepDescriptor()) : descriptor_(std::move(descriptor)) {}
 
@@ -166,6 +180,8 @@ enum class TargetDescriptor {
 template <descriptor::StepDescriptor StepDescriptor>
 class BatchTarget {
  public:
+  /// fd* is a descriptor of the archive's space.
+  static constexpr TargetSpace target_space = TargetSpace::descriptor;
   /**
    * @param descriptor the per-step descriptor. @param target how an offspring's fd* is drawn.
    * @param groups G, the number of fd* per critic batch (1: one per batch).
@@ -215,9 +231,18 @@ class BatchTarget {
       }
     }
   }
-  /// MIQD injects no actor.
+  /// d of an injected conditioned actor (ActorTargets over this part): drawn as an
+  /// offspring's fd* is (an elite's descriptor, or uniform in the box).
   template <class Archive>
-  void injection_target(const Archive&, Rng&, std::size_t, VectorX<float>& d) const { d.resize(0); }
+  void injection_target(const Archive& archive, Rng& rng, std::size_t, VectorX<float>& d) const {
+    const auto F = static_cast<Eigen::Index>(archive.descriptor_size());
+    if (target_ == TargetDescriptor::archive_elite) {
+      d = ConstVectorMap<float>(archive.descriptor(archive.sample(rng, 1)[0]).data(), F);
+    } else {
+      d.resize(F);
+      for (Eigen::Index f = 0; f < F; ++f) d(f) = static_cast<float>(rng.uniform());
+    }
+  }
   /// Adds the episode with its per-step descriptors; returns them.
   template <class Result>
   const MatrixX<float>* record(std::size_t, const Result& r, rl::ReplayBuffer<float>& buffer) {
@@ -249,6 +274,8 @@ class BatchTarget {
  */
 class TransitionTarget {
  public:
+  /// d' is normalised to [-1, 1] over the descriptor box.
+  static constexpr TargetSpace target_space = TargetSpace::normalised;
   /**
    * @param lower lower corner of the descriptor box, mapped to -1 (empty: 0 everywhere).
    * @param upper upper corner, mapped to +1 (empty: 1 everywhere).

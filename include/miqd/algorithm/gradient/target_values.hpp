@@ -253,6 +253,9 @@ class ActorTargets {
 template <class Candidates = NearestArchiveTeams>
 class ArchiveTargets {
  public:
+  /// Teams are looked up by the step's target descriptors (a GradientEmitter refuses a
+  /// Conditioning part whose targets are not descriptors of the archive's space).
+  static constexpr bool needs_descriptor_targets = true;
   /// @param candidates which teams. @param smoothing the smoothing of their actions.
   explicit ArchiveTargets(Candidates candidates = Candidates(), rl::TargetSmoothingParams smoothing = {})
       : candidates_(std::move(candidates)), smoothing_(smoothing) {}
