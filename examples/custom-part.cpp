@@ -39,23 +39,13 @@ using Parts = miqd::algorithm::MiqdParts<Env, miqd::archive::Grid, MovingAverage
 using Algo = miqd::algorithm::QdLoop<Parts>;
 
 int main() {
-  miqd::algorithm::LoopParams params;
-  params.init_teams = 32;
+  miqd::algorithm::LoopParams params = miqd::algorithm::LoopParams::small();
   params.seed = 7;
-  params.actor_hidden = {16};
-  params.fitness_offset = -6.0;  // CoopPoint's lowest return: every elite counts positively
+  // A small critic and short training (MiqdEmitterParams::small()): a demonstration that
+  // runs in seconds. CoopPoint's lowest return, the QD-score's offset, comes from the task.
+  const miqd::algorithm::MiqdEmitterParams mi = miqd::algorithm::MiqdEmitterParams::small();
 
-  // A small critic and short training: this is a demonstration that runs in seconds.
-  miqd::algorithm::MiqdEmitterParams mi;
-  mi.critic_steps = 40;
-  mi.batch_size = 64;
-  mi.buffer_capacity = 100000;
-  mi.critic.hidden_sizes = {64, 64};
-  mi.mine.hidden = {32, 32};
-  mi.policy_gradient.steps = 20;
-  mi.policy_gradient.batch_size = 64;
-
-  Algo algo(params, Env{}, miqd::archive::Grid({.cells_per_dim = {10, 10}}, 1),
+  Algo algo(params, Env{}, miqd::archive::Grid({.cells_per_dim = {10, 10}}),
             miqd::algorithm::miqd_emitters(
                 miqd::algorithm::MiqdEmitter<MovingAverageDescriptor>(mi, MovingAverageDescriptor{0.2})));
   const auto first = algo.initialise();

@@ -129,20 +129,26 @@ std::string identity(const Config& c) {
   return o.str();
 }
 
-/// Fitness offset so that every elite adds positively to the QD-score: minus the lowest
-/// return we expect. MaMuJoCo: per-step offsets as QDax uses for these robots (HalfCheetah
-/// 9.231, Ant 3.24, Walker2d 1.413, Humanoid 0) times the episode length; the cheap task:
-/// its exact lower bound, -(s + c) per coordinate and step.
-double fitness_offset(const Config& c) {
-  const double T = static_cast<double>(c.episode_length);
-  if (c.task == run::kCheapTask) {
-    const miqd::env::CoopPointParams p;
-    return -(p.step_size + p.action_cost) * static_cast<double>(p.num_agents * p.dims_per_agent) * T;
+/// A checkpoint's identity with its parameters in the current spelling: a run written by a
+/// build that spelled some keys differently (params.pg.matd3.batch_size, now
+/// params.pg.batch_size) is the same run. An identity that does not parse is kept as is.
+std::string same_spelling(const std::string& saved) {
+#ifdef MIQD_EXAMPLES_HAVE_JSON
+  // task|algo|seed|batch|init_teams|episode_length|archive|params (identity() below)
+  std::size_t at = std::string::npos;
+  for (int bar = 0; bar < 7; ++bar) {
+    at = saved.find('|', at == std::string::npos ? 0 : at + 1);
+    if (at == std::string::npos) return saved;
   }
-  if (c.task.rfind("halfcheetah", 0) == 0) return -9.231 * T;
-  if (c.task.rfind("ant", 0) == 0) return -3.24 * T;
-  if (c.task.rfind("walker2d", 0) == 0) return -1.413 * T;
-  return 0.0;
+  try {
+    const auto params = nlohmann::json::parse(saved.substr(at + 1));
+    return saved.substr(0, at + 1) + run::canonical_params(params).dump();
+  } catch (const std::exception&) {
+    return saved;
+  }
+#else
+  return saved;
+#endif
 }
 
 /// What a checkpoint holds besides the loop, which load_checkpoint() has loaded.
@@ -160,7 +166,7 @@ Loaded load_checkpoint(Algo& algo, const Config& cfg, const fs::path& out, const
     std::fprintf(stderr, "miqd-run: %s; %s from %s\n", latest.fallback_reason.c_str(),
                  who == "--resume" ? "resuming" : "reading", latest.source.c_str());
   auto meta = latest.checkpoint.reader("run");
-  const std::string saved = meta.get_string();
+  const std::string saved = same_spelling(meta.get_string());
   if (saved != identity(cfg))
     throw UsageError(who + ": the checkpoint in '" + out.string() + "' belongs to a different run (" + saved +
                      ") than this one (" + identity(cfg) + ")");
@@ -310,7 +316,6 @@ int with_run_algorithm(const Config& cfg, Env env, const run::ArchiveShape& shap
   params.init_teams = cfg.init_teams;
   params.threads = cfg.threads;
   params.seed = cfg.seed;
-  params.fitness_offset = fitness_offset(cfg);
   params.rollout.episode_length = cfg.episode_length;
   params.rollout.action_noise = cfg.params.loop.action_noise;
   params.actor_hidden = cfg.params.loop.actor_hidden;

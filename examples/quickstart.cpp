@@ -15,9 +15,8 @@ int main() {
   miqd::algorithm::LoopParams params;
   params.batch_size = 16;   // offspring per iteration
   params.seed = 42;         // same seed, same archive, whatever params.threads is
-  params.fitness_offset = -6.0;  // lowest return of this task: QD-score entries count positively
   Algo algo(params, miqd::env::CoopPoint{},
-            miqd::archive::Grid({.cells_per_dim = {16, 16}}, 1));  // resized to the team
+            miqd::archive::Grid({.cells_per_dim = {16, 16}}));  // sized to the team by the loop
   algo.initialise();
   for (int i = 0; i < 100; ++i) algo.step();
   const auto m = algo.metrics();

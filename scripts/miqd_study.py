@@ -58,12 +58,12 @@ LOCK = "study.lock"
 
 # The critics and MINE of the gradient-based algorithms made tiny, so that a smoke run
 # takes a fraction of a second: the smoke budget checks the machinery, not the algorithms.
-_TINY_MATD3 = {"batch_size": 32, "critic": {"hidden_sizes": [32, 32]}}
 _TINY_PG = {"steps": 5, "batch_size": 32}
+_TINY_CRITIC = {"critic_steps": 10, "batch_size": 32, "critic": {"hidden_sizes": [32, 32]}, "policy_gradient": _TINY_PG}
 SMOKE_PARAMS = {
-    "pg": {"critic_steps": 10, "policy_gradient": _TINY_PG, "matd3": _TINY_MATD3},
-    "dcg": {"critic_steps": 10, "policy_gradient": _TINY_PG, "matd3": _TINY_MATD3},
-    "dcrl": {"critic_steps": 10, "policy_gradient": _TINY_PG, "matd3": _TINY_MATD3},
+    "pg": dict(_TINY_CRITIC),
+    "dcg": dict(_TINY_CRITIC),
+    "dcrl": dict(_TINY_CRITIC),
     "miqd": {"critic_steps": 10, "batch_size": 32, "policy_gradient": _TINY_PG,
              "critic": {"hidden_sizes": [32, 32]}, "mine": {"hidden": [32, 32]}},
 }

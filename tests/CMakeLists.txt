@@ -163,6 +163,11 @@ add_test(NAME consumer_install
 if(MIQD_BUILD_EXAMPLES)
   # A component of the user's own plugged into MIQD by one template argument.
   add_test(NAME example_custom_part COMMAND $<TARGET_FILE:custom-part>)
+  # The three programs of docs/pages/compose.md: MIQD with the BD-distance reward, MAP-Elites
+  # with Gaussian mutation, a task of one's own under PGA-ME.
+  add_test(NAME example_compose_miqd_bd COMMAND $<TARGET_FILE:compose-miqd-bd>)
+  add_test(NAME example_compose_gaussian COMMAND $<TARGET_FILE:compose-gaussian>)
+  add_test(NAME example_compose_own_task COMMAND $<TARGET_FILE:compose-own-task>)
   # PGA-ME trains its critic for 300 steps per iteration: fewer iterations keep it short.
   set(miqd_run_iterations_map-elites 30 17)
   set(miqd_run_iterations_pga-me 7 5)

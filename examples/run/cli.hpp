@@ -6,6 +6,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cstdio>
 #include <cstddef>
 #include <cstdint>
 #include <ctime>
@@ -136,6 +137,17 @@ inline const std::vector<std::string>& identity_keys() {
   return k;
 }
 
+// Whether `out` holds nothing but what a starting run writes before its config.json: its
+// lock and config.json's temporary file (or nothing).
+inline bool holds_only_start_files(const std::string& out) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  for (fs::directory_iterator it(out, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    if (name != "miqd-run.lock" && name != "config.json.tmp") return false;
+  }
+  return !ec;
+}
 }  // namespace detail
 
 /// Why --resume refuses `out`, which has no config.json: what the folder holds instead.
@@ -164,22 +176,40 @@ inline std::string no_run_to_resume(const std::string& out) {
  * change on a resume (iterations, threads, checkpoint-every, pictures, out) taken from `asked`. A key
  * that makes the run (identity_keys(), params) given with another value than config.json's
  * is refused, naming the flag. A folder without config.json holds no run (a run writes it
- * before any work) and is refused: its settings would otherwise be the defaults'.
+ * before any work) and is refused: its settings would otherwise be the defaults'; unless it
+ * holds only a starting run's lock and temporary file and the command states the run, which
+ * then starts from the beginning.
  */
 inline Config resume_config(const Config& asked, const std::vector<std::string>& flags_given,
                             const std::vector<std::string>& file_given, const std::string& config_file) {
 #ifdef MIQD_EXAMPLES_HAVE_JSON
   const std::filesystem::path saved_path = std::filesystem::path(asked.out) / "config.json";
-  if (!exists_at(saved_path)) throw UsageError(no_run_to_resume(asked.out));
+  auto given = [](const std::vector<std::string>& v, const std::string& k) {
+    return std::find(v.begin(), v.end(), k) != v.end();
+  };
+  if (!exists_at(saved_path)) {
+    // A run killed while writing its config.json (its first act) left only the lock and the
+    // temporary file, and computed nothing: a --resume that states the run (its task, algo,
+    // seed... by flag or config file) starts it from the beginning; a bare one is refused.
+    bool states_run = false;
+    for (const auto& key : detail::identity_keys()) states_run = states_run || given(flags_given, key) || given(file_given, key);
+    if (states_run && detail::holds_only_start_files(asked.out)) {
+      std::fprintf(stderr,
+                   "miqd-run: --resume: '%s' holds no config.json (the run was stopped before writing it, so "
+                   "nothing of it was computed); starting it from the beginning with the settings given\n",
+                   asked.out.c_str());
+      Config c = asked;
+      c.resume = true;
+      return c;
+    }
+    throw UsageError(no_run_to_resume(asked.out));
+  }
   Config saved;
   try {
     load_file(saved, saved_path.string());
   } catch (const UsageError& e) {
     throw UsageError("--resume: cannot read the run's " + saved_path.string() + ": " + e.what());
   }
-  auto given = [](const std::vector<std::string>& v, const std::string& k) {
-    return std::find(v.begin(), v.end(), k) != v.end();
-  };
   for (const auto& key : detail::identity_keys()) {
     const bool by_flag = given(flags_given, key), by_file = given(file_given, key);
     if (!by_flag && !by_file) continue;

@@ -44,6 +44,32 @@ class ParamsReader {
     fields(sub);
     sub.finish();
   }
+  // An earlier spelling of fields that now sit elsewhere (params.pg.matd3.batch_size is
+  // params.pg.batch_size): read into the same fields, refused where the current spelling
+  // of a key is given too. Written back in the current spelling only.
+  template <class F>
+  void legacy_object(const char* key, F&& fields) {
+    accepted_.push_back(key);
+    if (!j_.contains(key)) return;
+    const nlohmann::json& sub = j_.at(key);
+    if (sub.is_object()) {
+      for (auto it = sub.begin(); it != sub.end(); ++it) {
+        if (j_.contains(it.key()))
+          throw UsageError(where_ + ": '" + key + "." + it.key() + "' and '" + it.key() + "' are both given ('" +
+                           key + "' is the earlier spelling of the same fields)");
+      }
+    }
+    ParamsReader r(sub, where_ + "." + key);
+    fields(r);
+    r.finish();
+  }
+  template <class T>
+  void legacy(const char* key, T& field, const char* now) {
+    if (j_.contains(key) && j_.contains(now))
+      throw UsageError(where_ + ": '" + key + "' and '" + now + "' are both given ('" + key +
+                       "' is the earlier spelling of '" + now + "')");
+    (*this)(key, field);
+  }
   void finish() const {
     for (auto it = j_.begin(); it != j_.end(); ++it) {
       if (std::find(accepted_.begin(), accepted_.end(), it.key()) != accepted_.end()) continue;
@@ -175,6 +201,11 @@ class ParamsWriter {
     ParamsWriter sub(j_[key]);
     fields(sub);
   }
+  /// Earlier spellings are not written.
+  template <class F>
+  void legacy_object(const char*, F&&) {}
+  template <class T>
+  void legacy(const char*, const T&, const char*) {}
 
  private:
   nlohmann::json& j_;
@@ -194,15 +225,16 @@ void fields_smoothing(V& v, P& p) {
   v("noise_std", p.noise_std);
   v("noise_clip", p.noise_clip);
 }
+// The critic and its training, the same names in every gradient emitter that has them.
 template <class V, class P>
-void fields_matd3(V& v, P& p) {
+void fields_critic_training(V& v, P& p) {
+  v("batch_size", p.batch_size);
   v.object("critic", [&](auto& s) { fields_critic(s, p.critic); });
   v.object("actor", [&](auto& s) {
     s("learning_rate", p.actor.learning_rate);
     s("tau", p.actor.tau);
   });
   v.object("smoothing", [&](auto& s) { fields_smoothing(s, p.smoothing); });
-  v("batch_size", p.batch_size);
   v("policy_delay", p.policy_delay);
   v("critic_target_every_step", p.critic_target_every_step);
 }
@@ -218,7 +250,8 @@ void fields_pg(V& v, P& p) {
   v("inject_greedy_actor", p.inject_greedy_actor);
   v("critic_steps", p.critic_steps);
   v("buffer_capacity", p.buffer_capacity);
-  v.object("matd3", [&](auto& s) { fields_matd3(s, p.matd3); });
+  fields_critic_training(v, p);
+  v.legacy_object("matd3", [&](auto& s) { fields_critic_training(s, p); });
   v.object("policy_gradient", [&](auto& s) { fields_pg_operator(s, p.policy_gradient); });
   v.object("novelty", [&](auto& s) {
     s("k", p.novelty.k);
@@ -239,7 +272,8 @@ void fields_dcg(V& v, P& p) {
   v("reward_offset", p.reward_offset);
   v("descriptor_lower", p.descriptor_lower);
   v("descriptor_upper", p.descriptor_upper);
-  v.object("matd3", [&](auto& s) { fields_matd3(s, p.matd3); });
+  fields_critic_training(v, p);
+  v.legacy_object("matd3", [&](auto& s) { fields_critic_training(s, p); });
   v.object("policy_gradient", [&](auto& s) { fields_pg_operator(s, p.policy_gradient); });
 }
 template <class V, class S>
@@ -249,8 +283,10 @@ void fields_miqd(V& v, S& s) {
   v("critic_steps", p.critic_steps);
   v("batch_size", p.batch_size);
   v("buffer_capacity", p.buffer_capacity);
-  v("mi_weight", p.mi_weight);
-  v("mi_scale", p.mi_scale);
+  v("intrinsic_weight", p.intrinsic_weight);
+  v("intrinsic_scale", p.intrinsic_scale);
+  v.legacy("mi_weight", p.intrinsic_weight, "intrinsic_weight");
+  v.legacy("mi_scale", p.intrinsic_scale, "intrinsic_scale");
   v("target", p.target);
   v("target_groups", p.target_groups);
   v("half_window", s.fragments.half_window);
@@ -312,6 +348,15 @@ inline nlohmann::json write_params(const AlgorithmSettings& a) {
   detail::ParamsWriter w(j);
   detail::fields_all(w, a);
   return j;
+}
+
+/// A "params" object (as a checkpoint's identity holds it, in any spelling read_params
+/// accepts) in the current spelling, every field written: the form two runs' parameters
+/// are compared in. @throws UsageError when it does not read.
+inline nlohmann::json canonical_params(const nlohmann::json& j) {
+  AlgorithmSettings a;
+  read_params(a, j, "params");
+  return write_params(a);
 }
 
 }  // namespace run

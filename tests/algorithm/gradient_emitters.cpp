@@ -188,9 +188,9 @@ TEST_CASE("MiqdEmitter: the target adds lambda times MINE's reward; candidates a
   // networks are the same (nothing has trained yet), so on one batch and one fd* the
   // targets differ by lambda I(s, u; fd*) exactly, up to float rounding.
   auto with_mi = miqd::test::toy_miqd();
-  with_mi.mi_weight = 0.1;
+  with_mi.intrinsic_weight = 0.1;
   auto without_mi = with_mi;
-  without_mi.mi_weight = 0.0;
+  without_mi.intrinsic_weight = 0.0;
   auto a = miqd::test::toy_miqd_loop(50, 1, {}, with_mi);
   auto b = miqd::test::toy_miqd_loop(50, 1, {}, without_mi);
   a.initialise();
@@ -275,7 +275,7 @@ TEST_CASE("MiqdNoMutualInformation: no reward is added and none is trained") {
   // The critic is built before any intrinsic reward, so both runs start from the same
   // critic; without MI the target is then exactly MIQD's with lambda = 0.
   auto lambda0 = miqd::test::toy_miqd();
-  lambda0.mi_weight = 0.0;
+  lambda0.intrinsic_weight = 0.0;
   auto a = miqd::test::toy_miqd_loop<miqd::test::ToyMiqdNoMi>(56);
   auto b = miqd::test::toy_miqd_loop(56, 1, {}, lambda0);
   a.initialise();

@@ -21,17 +21,19 @@ run::EmitterSettings small_emitters() {
   run::EmitterSettings s;
   s.pg.critic_steps = 4;
   s.pg.buffer_capacity = 5000;
-  s.pg.matd3.batch_size = 32;
-  s.pg.matd3.critic.hidden_sizes = {16, 16};
+  s.pg.batch_size = 32;
+  s.pg.critic.hidden_sizes = {16, 16};
   s.pg.policy_gradient.steps = 3;
   s.pg.policy_gradient.batch_size = 32;
   s.dcg.critic_steps = 4;
   s.dcg.buffer_capacity = 5000;
-  s.dcg.matd3 = s.pg.matd3;
+  s.dcg.batch_size = s.pg.batch_size;
+  s.dcg.critic = s.pg.critic;
   s.dcg.policy_gradient = s.pg.policy_gradient;
   s.dcrl.critic_steps = 4;  // DCRL-ME: the same small budget, its injection kept
   s.dcrl.buffer_capacity = 5000;
-  s.dcrl.matd3 = s.pg.matd3;
+  s.dcrl.batch_size = s.pg.batch_size;
+  s.dcrl.critic = s.pg.critic;
   s.dcrl.policy_gradient = s.pg.policy_gradient;
   s.miqd.critic_steps = 4;
   s.miqd.batch_size = 32;

@@ -38,10 +38,10 @@ inline algorithm::PgEmitterParams toy_pg() {
   algorithm::PgEmitterParams pg;
   pg.critic_steps = 40;
   pg.buffer_capacity = 100000;
-  pg.matd3.batch_size = 64;
-  pg.matd3.critic.hidden_sizes = {64, 64};
-  pg.matd3.critic.learning_rate = 1e-3;
-  pg.matd3.actor.learning_rate = 1e-3;
+  pg.batch_size = 64;
+  pg.critic.hidden_sizes = {64, 64};
+  pg.critic.learning_rate = 1e-3;
+  pg.actor.learning_rate = 1e-3;
   pg.policy_gradient.steps = 20;
   pg.policy_gradient.batch_size = 64;
   pg.policy_gradient.learning_rate = 3e-3;
@@ -71,7 +71,7 @@ inline algorithm::MiqdEmitterParams toy_miqd() {
   mi.mine.lr = 1e-3;
   // CoopPoint's reward is at most 0.12 in magnitude per step, an MI of ~0.5 nats would
   // swamp it at the paper's lambda = 1 (MaMuJoCo's rewards are of order 1 to 10 per step).
-  mi.mi_weight = 0.1;
+  mi.intrinsic_weight = 0.1;
   mi.policy_gradient.steps = 20;
   mi.policy_gradient.batch_size = 64;
   mi.policy_gradient.learning_rate = 3e-3;
@@ -85,7 +85,10 @@ inline algorithm::DcgEmitterParams toy_dcg(algorithm::DcgEmitterParams dcg = alg
   dcg.critic_steps = 40;
   dcg.buffer_capacity = 100000;
   dcg.reward_offset = 0.12;
-  dcg.matd3 = toy_pg().matd3;
+  const auto pg = toy_pg();
+  dcg.batch_size = pg.batch_size;
+  dcg.critic = pg.critic;
+  dcg.actor = pg.actor;
   dcg.policy_gradient = toy_pg().policy_gradient;
   return dcg;
 }

@@ -115,6 +115,19 @@ resume)
   [[ -z $(ls -A "$work/empty") ]] || fail "--resume in an empty folder wrote $(ls -A "$work/empty")"
   : >"$work/lock-only/miqd-run.lock"
   expect "--resume with only a lock file" 2 "(it holds miqd-run.lock)" -- --out "$work/lock-only" --resume
+  # Killed while writing config.json (only the lock and config.json.tmp left, nothing
+  # computed): a --resume that states the run starts it from the beginning; a bare one is
+  # still refused.
+  mkdir -p "$work/start-only"
+  : >"$work/start-only/miqd-run.lock"
+  printf '{"task": "coop' >"$work/start-only/config.json.tmp"
+  expect "bare --resume after a kill during config.json" 2 "(it holds" -- --out "$work/start-only" --resume
+  expect "--resume stating the run after a kill during config.json" 0 "starting it from the beginning with the settings given" -- \
+    "${common[@]}" --seed 9 --iterations 2 --out "$work/start-only" --resume
+  "$run" "${common[@]}" --seed 9 --iterations 2 --out "$work/start-ref" >/dev/null 2>&1 || fail "seed 9 reference failed"
+  [[ $(rows "$work/start-only/metrics.csv") == "$(rows "$work/start-ref/metrics.csv")" ]] ||
+    fail "a --resume stating the run after a kill during config.json is not the run itself"
+  [[ ! -e $work/start-only/config.json.tmp ]] || fail "the temporary config.json.tmp was left"
   # config.json comes before any work: a run killed in its first moments (here as soon as
   # config.json exists, maybe before its first checkpoint) is resumed with its own settings.
   "$run" "${common[@]}" --seed 7 --iterations 3 --out "$work/early" >/dev/null 2>&1 &

@@ -294,8 +294,8 @@ config)
     expect_refusal "config trailing garbage" 2 "trailing.json" -- --config "$work/trailing.json" --out "$work/c"
     printf '{"seed": 1, "batch": 4, "seed": 2}\n' >"$work/dup.json"
     expect_refusal "config duplicate key" 2 "duplicate key 'seed'" -- --config "$work/dup.json" --out "$work/c"
-    printf '{"params": {"miqd": {"mi_weight": 1, "mi_weight": 2}}}\n' >"$work/pdup.json"
-    expect_refusal "params duplicate key" 2 "duplicate key 'params.miqd.mi_weight'" -- \
+    printf '{"params": {"miqd": {"intrinsic_weight": 1, "intrinsic_weight": 2}}}\n' >"$work/pdup.json"
+    expect_refusal "params duplicate key" 2 "duplicate key 'params.miqd.intrinsic_weight'" -- \
       --config "$work/pdup.json" --out "$work/c"
     # Fractions are checked where they are read, naming the key given.
     printf '{"params": {"pg": {"share": 5.0}}}\n' >"$work/pshare.json"
@@ -326,26 +326,40 @@ config)
     printf '{"bogus": 1}\n' >"$work/bogus.json"
     expect_refusal "config unknown key" 2 "unknown key 'bogus'" -- --config "$work/bogus.json" --out "$work/c"
     # Algorithm hyper-parameters: wrong types and unknown keys are named by their path...
-    printf '{"params": {"miqd": {"mi_weight": "high"}}}\n' >"$work/ptype.json"
-    expect_refusal "params wrong type" 2 "params.miqd.mi_weight must be a finite number" -- \
+    printf '{"params": {"miqd": {"intrinsic_weight": "high"}}}\n' >"$work/ptype.json"
+    expect_refusal "params wrong type" 2 "params.miqd.intrinsic_weight must be a finite number" -- \
       --config "$work/ptype.json" --out "$work/c"
-    printf '{"params": {"pg": {"matd3": {"bogus": 1}}}}\n' >"$work/pkey.json"
-    expect_refusal "params unknown key" 2 "params.pg.matd3: unknown key 'bogus'" -- \
+    printf '{"params": {"pg": {"critic": {"bogus": 1}}}}\n' >"$work/pkey.json"
+    expect_refusal "params unknown key" 2 "params.pg.critic: unknown key 'bogus'" -- \
       --config "$work/pkey.json" --out "$work/c"
     # ... and the ones given reach the run (the archive's actors) and its config.json.
     printf '{"params": {"cem": {"parents": "everyone"}}}\n' >"$work/penum.json"
     expect_refusal "params wrong choice" 2 'params.cem.parents must be "batch", "own_samples" or "others"' -- \
       --config "$work/penum.json" --out "$work/c"
-    printf '{"params": {"loop": {"actor_hidden": [8]}, "miqd": {"mi_weight": 0.5, "critic_steps": 5}, "cem": {"parents": "own_samples"}}}\n' \
+    printf '{"params": {"loop": {"actor_hidden": [8]}, "miqd": {"intrinsic_weight": 0.5, "critic_steps": 5}, "cem": {"parents": "own_samples"}}}\n' \
       >"$work/p.json"
     "$run" --config "$work/p.json" "${common[@]}" --algo miqd --iterations 2 --out "$work/p" >/dev/null 2>&1 ||
       fail "a run with params failed"
-    grep -q '"mi_weight": 0.5' "$work/p/config.json" || fail "config.json lacks the params given: $(cat "$work/p/config.json")"
+    grep -q '"intrinsic_weight": 0.5' "$work/p/config.json" || fail "config.json lacks the params given: $(cat "$work/p/config.json")"
     grep -q '"parents": "own_samples"' "$work/p/config.json" || fail "config.json lacks cem.parents: $(cat "$work/p/config.json")"
     grep -q '"sizes": \[[0-9]*, 8, [0-9]*\]' "$work/p/archive/archive.json" ||
       fail "the actors do not have the hidden size given: $(cat "$work/p/archive/archive.json")"
     "$run" --config "$work/p/config.json" --out "$work/p" --resume --iterations 3 >/dev/null 2>&1 ||
       fail "a run with params does not resume from its own config.json"
+    # The earlier spellings (params.pg.matd3.*, params.miqd.mi_weight) still read, into the
+    # same fields, and config.json is written in the current one; both at once are refused.
+    printf '{"params": {"pg": {"matd3": {"batch_size": 48}}, "miqd": {"mi_weight": 0.25}}}\n' >"$work/plegacy.json"
+    "$run" --config "$work/plegacy.json" "${common[@]}" --iterations 1 --out "$work/pl" \
+      >/dev/null 2>&1 || fail "a config in the earlier spelling was refused"
+    "$py" - "$work/pl/config.json" <<'PY' || fail "config.json does not carry the earlier spelling's values: $(cat "$work/pl/config.json")"
+import json, sys
+p = json.load(open(sys.argv[1]))["params"]
+assert p["pg"]["batch_size"] == 48 and "matd3" not in p["pg"], p["pg"]
+assert p["miqd"]["intrinsic_weight"] == 0.25 and "mi_weight" not in p["miqd"], p["miqd"]
+PY
+    printf '{"params": {"pg": {"batch_size": 64, "matd3": {"batch_size": 48}}}}\n' >"$work/pboth.json"
+    expect_refusal "params earlier and current spelling" 2 "params.pg: 'matd3.batch_size' and 'batch_size' are both given" -- \
+      --config "$work/pboth.json" --out "$work/c"
     # The default archive fits every task: Ant's four feet get a 4-D grid of about 1024 cells.
     "$run" --task ant-4x2 --iterations 1 --init-teams 4 --episode-length 10 --out "$work/ant" >/dev/null 2>&1 ||
       fail "the default archive does not fit ant-4x2"

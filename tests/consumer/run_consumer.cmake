@@ -15,6 +15,10 @@ run(${CMAKE_COMMAND} -S ${MIQD_SOURCE_DIR} -B ${WORK_DIR}/miqd-build
 run(${CMAKE_COMMAND} --install ${WORK_DIR}/miqd-build)
 run(${CMAKE_COMMAND} -S ${MIQD_SOURCE_DIR}/tests/consumer/app -B ${WORK_DIR}/app-build
     -DCMAKE_PREFIX_PATH=${prefix} -DCMAKE_BUILD_TYPE=Release)
-run(${CMAKE_COMMAND} --build ${WORK_DIR}/app-build)
-run(${WORK_DIR}/app-build/consumer_app)
+run(${CMAKE_COMMAND} --build ${WORK_DIR}/app-build --parallel 2)
+execute_process(COMMAND ${WORK_DIR}/app-build/consumer_app RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+message(STATUS "consumer_app:\n${out}${err}")
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "consumer_app failed (${rc})")
+endif()
 message(STATUS "consumer app built and ran against ${prefix}")

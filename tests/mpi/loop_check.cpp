@@ -40,8 +40,8 @@ miqd::algorithm::LoopParams loop_params(std::uint64_t seed) {
 miqd::algorithm::PgEmitterParams small_pg() {
   miqd::algorithm::PgEmitterParams pg;
   pg.critic_steps = 10;
-  pg.matd3.batch_size = 32;
-  pg.matd3.critic.hidden_sizes = {32, 32};
+  pg.batch_size = 32;
+  pg.critic.hidden_sizes = {32, 32};
   pg.policy_gradient.steps = 5;
   pg.policy_gradient.batch_size = 32;
   return pg;
@@ -62,8 +62,8 @@ miqd::algorithm::MiqdEmitterParams small_miqd() {
 miqd::algorithm::DcgEmitterParams small_dcg() {
   miqd::algorithm::DcgEmitterParams dcg;
   dcg.critic_steps = 10;
-  dcg.matd3.batch_size = 32;
-  dcg.matd3.critic.hidden_sizes = {32, 32};
+  dcg.batch_size = 32;
+  dcg.critic.hidden_sizes = {32, 32};
   dcg.policy_gradient.steps = 5;
   dcg.policy_gradient.batch_size = 32;
   return dcg;

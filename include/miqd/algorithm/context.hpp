@@ -44,8 +44,8 @@ struct Context {
   ReplayBuffers* replay_buffers = nullptr;
   /// The loop's evaluator; null outside a QdLoop.
   Evaluator* evaluator = nullptr;
-  /// The loop's LoopParams::fitness_offset: the lowest return the task is expected to
-  /// give (negative, or 0 when unknown). Spread over rollout.episode_length it is the
+  /// The loop's QD-score offset (QdLoop::fitness_offset()): the lowest return the task is
+  /// expected to give (negative, or 0 when unknown). Spread over rollout.episode_length it is the
   /// lowest per-step reward, which DCG-ME's reward clip is offset by.
   double fitness_offset = 0.0;
 };

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include <miqd/algorithm/gradient_emitter.hpp>
+#include <miqd/algorithm/pg_emitter.hpp>
 #include <miqd/core/eigen.hpp>
 #include <miqd/core/error.hpp>
 #include <miqd/intrinsic/bd_distance.hpp>
@@ -34,24 +35,23 @@ struct DcgEmitterParams {
   double share = 0.5;             ///< fraction of each batch (PG offspring + injected actors; reference: 128 of 256)
   double injection_share = 0.0;   ///< fraction of this emitter's offspring that are the injected conditioned actor (DCG-ME: none; DCRL-ME: 64 of 128)
   std::size_t critic_steps = 3000; ///< critic steps per iteration (the reference's, on 256 episodes per iteration)
+  std::size_t batch_size = 100;   ///< transitions per critic (and actor) step (the reference's)
   std::size_t buffer_capacity = rl::ReplayBuffer<>::default_capacity;  ///< transitions kept (1e6)
+  rl::TwinCriticParams critic{};  ///< the conditioned twin critic Q(s, u | d') (256-256, lr 3e-4)
+  rl::GreedyActorParams actor{};  ///< the conditioned team actor pi(o | d') (lr 3e-4, tau 0.005)
+  rl::TargetSmoothingParams smoothing{};  ///< target policy smoothing (0.2, clipped to 0.5)
+  std::size_t policy_delay = 2;   ///< one actor step every `policy_delay` critic steps
+  bool critic_target_every_step = true;  ///< soft-update the target critic after every critic step
   /// l of the relabelled reward exp(-||d - d'|| / l) r on descriptors normalised to
   /// [-1, 1] (the reference: 0.1).
   double lengthscale = 0.1;
   /// Added to every stored reward before the clip at 0, so that the relabelled reward
   /// (a similarity times r) keeps its meaning. Unset: the task's lowest per-step reward
-  /// negated, -LoopParams::fitness_offset / episode length (QDax's per-task offsets, e.g.
+  /// negated, -QdLoop::fitness_offset() / episode length (QDax's per-task offsets, e.g.
   /// 9.231 for HalfCheetah, wrapped around the environment before ClipRewardWrapper(0)).
   std::optional<double> reward_offset{};
-  std::vector<double> descriptor_lower{};  ///< lower corner of the descriptor box, mapped to -1; empty: 0 in every dimension
-  std::vector<double> descriptor_upper{};  ///< upper corner, mapped to +1; empty: 1 in every dimension
-  /// Conditioned twin critic (256-256, lr 3e-4), conditioned actor (lr 3e-4), smoothing
-  /// 0.2 / 0.5, delay 2, batches of 100 (the reference's).
-  rl::Matd3Params matd3 = [] {
-    rl::Matd3Params m;
-    m.batch_size = 100;
-    return m;
-  }();
+  std::vector<double> descriptor_lower{};  ///< lower corner of the descriptor box, mapped to -1; empty: the archive's (the task's, env::descriptor_box)
+  std::vector<double> descriptor_upper{};  ///< upper corner, mapped to +1; empty: the archive's
   /// 150 Adam steps per offspring at lr 5e-3 on batches of 100 (the reference's).
   variation::PolicyGradientParams policy_gradient{.steps = 150, .learning_rate = 5e-3, .batch_size = 100};
 
@@ -62,6 +62,19 @@ struct DcgEmitterParams {
   static DcgEmitterParams dcrl_me() {
     DcgEmitterParams p;
     p.injection_share = 0.5;
+    return p;
+  }
+  /// DCG-ME's parameters with the budgets and networks of a small task
+  /// (PgEmitterParams::small()); set injection_share for DCRL-ME's.
+  static DcgEmitterParams small() {
+    const PgEmitterParams pg = PgEmitterParams::small();
+    DcgEmitterParams p;
+    p.critic_steps = pg.critic_steps;
+    p.batch_size = pg.batch_size;
+    p.buffer_capacity = pg.buffer_capacity;
+    p.critic = pg.critic;
+    p.actor = pg.actor;
+    p.policy_gradient = pg.policy_gradient;
     return p;
   }
 };
@@ -128,18 +141,18 @@ class DcgEmitter
 
  private:
   static GradientEmitterParams common(const DcgEmitterParams& p) {
-    if (p.matd3.batch_size == 0) throw ConfigError("DcgEmitter: matd3.batch_size must be positive");
+    if (p.batch_size == 0) throw ConfigError("DcgEmitter: batch_size must be positive");
     if (p.reward_offset && !std::isfinite(*p.reward_offset)) throw ConfigError("DcgEmitter: reward_offset must be finite");
-    return {.share = p.share, .critic_steps = p.critic_steps, .batch_size = p.matd3.batch_size,
-            .buffer_capacity = p.buffer_capacity, .critic = p.matd3.critic,
+    return {.share = p.share, .critic_steps = p.critic_steps, .batch_size = p.batch_size,
+            .buffer_capacity = p.buffer_capacity, .critic = p.critic,
             .policy_gradient = p.policy_gradient, .reward_offset = p.reward_offset};
   }
   static ActorTargetsParams actor(const DcgEmitterParams& p) {
     if (!(p.injection_share >= 0.0 && p.injection_share <= 1.0)) {
       throw ConfigError("DcgEmitter: injection_share must be in [0, 1], got " + std::to_string(p.injection_share));
     }
-    return {.actor = p.matd3.actor, .smoothing = p.matd3.smoothing, .policy_delay = p.matd3.policy_delay,
-            .critic_target_every_step = p.matd3.critic_target_every_step,
+    return {.actor = p.actor, .smoothing = p.smoothing, .policy_delay = p.policy_delay,
+            .critic_target_every_step = p.critic_target_every_step,
             .injection = Injection::share, .injection_share = p.injection_share};
   }
 

@@ -27,6 +27,7 @@
 #include <miqd/core/eigen.hpp>
 #include <miqd/core/error.hpp>
 #include <miqd/core/rng.hpp>
+#include <miqd/env/task_facts.hpp>
 #include <miqd/intrinsic/bd_distance.hpp>
 #include <miqd/intrinsic/concepts.hpp>
 #include <miqd/intrinsic/none.hpp>
@@ -89,6 +90,29 @@ constexpr bool needs_descriptor_targets() {
 }
 }  // namespace detail
 
+/**
+ * @brief Whether four parts compose into a GradientEmitter: the rules its static_asserts
+ * enforce, as constants a program can test (e.g. to tabulate what composes).
+ *
+ * @tparam Cond a Conditioning. @tparam Intrinsic an intrinsic reward.
+ * @tparam Targets a Target values part. @tparam Use how the reward enters r.
+ */
+template <class Cond, class Intrinsic, class Targets, RewardUse Use>
+struct GradientComposition {
+  /// RewardUse::none only with intrinsic::None; replace and scale never with it.
+  static constexpr bool use_fits_reward =
+      (Use != RewardUse::none || detail::is_no_reward<Intrinsic>) &&
+      (!(Use == RewardUse::replace || Use == RewardUse::scale) || !detail::is_no_reward<Intrinsic>);
+  /// A reward that reads target descriptors gets them from the Conditioning part.
+  static constexpr bool targets_given =
+      !detail::reads_targets<Intrinsic>() || detail::target_space<Cond>() != TargetSpace::none;
+  /// Teams looked up by descriptor are looked up by descriptors of the archive's space.
+  static constexpr bool targets_fit =
+      !detail::needs_descriptor_targets<Targets>() || detail::target_space<Cond>() == TargetSpace::descriptor;
+  /// All three.
+  static constexpr bool valid = use_fits_reward && targets_given && targets_fit;
+};
+
 /// @brief Parameters of an intrinsic reward type: its `params_type`, or an empty struct.
 template <class I>
 struct intrinsic_params {
@@ -132,6 +156,25 @@ struct GradientEmitterParams {
   /// reward negated, -Context::fitness_offset / episode length, taken at setup (the rule
   /// QDax applies with its per-task offsets); 0 where the loop's fitness offset is 0.
   std::optional<double> reward_offset{};
+
+  /**
+   * @brief Budgets and networks for a small task (tens of steps per episode, a few
+   * dimensions, as env::CoopPoint), where the paper-sized defaults above would train for
+   * minutes per iteration: 40 critic steps on batches of 64 from a buffer of 10^5, a
+   * 64-64 critic at lr 1e-3, 20 PG steps per offspring at lr 3e-3 on batches of 64.
+   */
+  static GradientEmitterParams small() {
+    GradientEmitterParams p;
+    p.critic_steps = 40;
+    p.batch_size = 64;
+    p.buffer_capacity = 100'000;
+    p.critic.hidden_sizes = {64, 64};
+    p.critic.learning_rate = 1e-3;
+    p.policy_gradient.steps = 20;
+    p.policy_gradient.batch_size = 64;
+    p.policy_gradient.learning_rate = 3e-3;
+    return p;
+  }
 };
 
 /// @brief What one GradientEmitter::prepare() did.
@@ -144,6 +187,20 @@ struct GradientStats {
 };
 
 namespace detail {
+// The archive's descriptor box (its tessellation's bounds), or the task's for an archive
+// that does not say.
+template <class Archive, class Env>
+env::DescriptorBox archive_box(const Archive& archive, const Env& environment) {
+  if constexpr (requires {
+                  archive.tessellation().params().lower;
+                  archive.tessellation().params().upper;
+                }) {
+    return {archive.tessellation().params().lower, archive.tessellation().params().upper};
+  } else {
+    return env::descriptor_box(environment);
+  }
+}
+
 // The population standard deviation of a 1 x n row (0 for n < 2), in double.
 inline float row_std(const MatrixX<float>& row) {
   const auto n = row.size();
@@ -239,6 +296,7 @@ concept SplitTrainableReward =
  */
 template <Conditioning Cond, intrinsic::IntrinsicReward Intrinsic, TargetValues Targets, RewardUse Use>
 class GradientEmitter {
+  using composition = GradientComposition<Cond, Intrinsic, Targets, Use>;
   static_assert(Use != RewardUse::none || detail::is_no_reward<Intrinsic>,
                 "GradientEmitter: RewardUse::none trains the critic on r alone, so this intrinsic reward would "
                 "be computed for nothing: pass intrinsic::None<float>, or say how the reward enters r "
@@ -246,11 +304,11 @@ class GradientEmitter {
   static_assert(!(Use == RewardUse::replace || Use == RewardUse::scale) || !detail::is_no_reward<Intrinsic>,
                 "GradientEmitter: with intrinsic::None, RewardUse::replace and RewardUse::scale train the critic "
                 "on a reward of 0: use RewardUse::none (r alone)");
-  static_assert(!detail::reads_targets<Intrinsic>() || detail::target_space<Cond>() != TargetSpace::none,
+  static_assert(composition::targets_given,
                 "GradientEmitter: this intrinsic reward (intrinsic::BdDistance, intrinsic::Mine) compares each "
                 "transition with a target descriptor, and the Conditioning part gives none (Unconditioned): "
                 "condition the critic with BatchTarget<Descriptor> (MIQD) or TransitionTarget (DCG-ME)");
-  static_assert(!detail::needs_descriptor_targets<Targets>() || detail::target_space<Cond>() == TargetSpace::descriptor,
+  static_assert(composition::targets_fit,
                 "GradientEmitter: ArchiveTargets picks the archive's teams for each target descriptor, in the "
                 "archive's descriptor space; Unconditioned gives no target and TransitionTarget's are normalised "
                 "to [-1, 1]: use BatchTarget<Descriptor> (MIQD's conditioning), or ActorTargets (a trained actor)");
@@ -315,6 +373,9 @@ class GradientEmitter {
     }
     const std::size_t f = env.feature_size();
     rl::ReplayBufferLayout layout = detail::buffer_layout(env, 0);
+    if constexpr (requires(const env::DescriptorBox& box) { conditioning_.use_box(box); }) {
+      conditioning_.use_box(detail::archive_box(ctx.archive, env));
+    }
     conditioning_.setup(f, layout);
     // One buffer per layout in a loop: QD-PG's two emitters store the same transitions.
     if constexpr (requires { ctx.replay_buffers; }) {

@@ -38,19 +38,35 @@ struct MiqdEmitterParams {
   std::size_t critic_steps = 300;     ///< critic (and MINE) steps per iteration, as PGA-ME's budget
   std::size_t batch_size = 256;       ///< transitions per critic / MINE step
   std::size_t buffer_capacity = rl::ReplayBuffer<>::default_capacity;  ///< replay buffer size (1e6)
-  double mi_weight = 1.0;             ///< lambda of y = r + lambda I(s,u;fd*) + ...: 1 as in the paper's eq. 8
-  /// I as MINE gives it (the paper's eq. 8), or rescaled over each critic batch to the
-  /// spread of r (IntrinsicScale::reward_std: a scale-free reading of lambda).
-  IntrinsicScale mi_scale = IntrinsicScale::none;
+  rl::TwinCriticParams critic{};      ///< twin conditioned critic Q(s, u, fd) (256-256, lr 3e-4, gamma 0.99, tau 0.005)
+  rl::TargetSmoothingParams smoothing{};  ///< MATD3 target policy smoothing on neighbours' actions (0.2 / 0.5)
+  variation::PolicyGradientParams policy_gradient{};  ///< 100 Adam steps, lr 1e-3, batch 256 (eq. 9 with fd*)
+  /// lambda of y = r + lambda I(s,u;fd*) + ...: 1 as in the paper's eq. 8 (the MI weight).
+  double intrinsic_weight = 1.0;
+  /// I as the reward gives it (the paper's eq. 8), or rescaled over each critic batch to
+  /// the spread of r (IntrinsicScale::reward_std: a scale-free reading of lambda).
+  IntrinsicScale intrinsic_scale = IntrinsicScale::none;
   TargetDescriptor target = TargetDescriptor::archive_elite;  ///< how fd* of an offspring is drawn
   /// fd* per critic batch: 1 (the default) one for the whole batch; G > 1 one per run of
   /// batch_size / G consecutive transitions (drawn among the run's d_t, with the run's own
   /// N_K(fd*)); batch_size conditions every transition on its own d_t (BatchTarget).
   std::size_t target_groups = 1;
-  rl::TwinCriticParams critic{};      ///< twin conditioned critic Q(s, u, fd) (256-256, lr 3e-4, gamma 0.99, tau 0.005)
-  rl::TargetSmoothingParams smoothing{};  ///< MATD3 target policy smoothing on neighbours' actions (0.2 / 0.5)
   intrinsic::MineParams mine{};       ///< statistics network T(s, u, fd) when the intrinsic reward is intrinsic::Mine (256-256, lr 1e-4, alpha 0.01); its batch_size is set to batch_size (MINE steps on the critic's batches)
-  variation::PolicyGradientParams policy_gradient{};  ///< 100 Adam steps, lr 1e-3, batch 256 (eq. 9 with fd*)
+
+  /// Budgets and networks for a small task (GradientEmitterParams::small(), with a 32-32
+  /// MINE at lr 1e-3); lambda stays the paper's 1, to be set for the task's reward scale.
+  static MiqdEmitterParams small() {
+    const GradientEmitterParams g = GradientEmitterParams::small();
+    MiqdEmitterParams p;
+    p.critic_steps = g.critic_steps;
+    p.batch_size = g.batch_size;
+    p.buffer_capacity = g.buffer_capacity;
+    p.critic = g.critic;
+    p.policy_gradient = g.policy_gradient;
+    p.mine.hidden = {32, 32};
+    p.mine.lr = 1e-3;
+    return p;
+  }
 };
 
 /**
@@ -63,7 +79,7 @@ struct MiqdEmitterParams {
  *         conditioned on. descriptor::FragmentDescriptor (the paper, eqs. 6-7) or
  *         descriptor::EpisodeDescriptor (the full-episode ablation, Figure 3).
  * @tparam Intrinsic an intrinsic::IntrinsicReward I(s, u; fd*), always *added* to r with
- *         weight `mi_weight` (RewardUse::add, eq. 8): intrinsic::Mine (the paper, eqs. 8
+ *         weight `intrinsic_weight` (RewardUse::add, eq. 8): intrinsic::Mine (the paper, eqs. 8
  *         and 10-11), intrinsic::None (the ablation without behavioural reward, Figure 5:
  *         the critic learns r), intrinsic::BdDistance (a similarity bonus
  *         exp(-||fd_t - fd*|| / l) instead of the mutual information), intrinsic::Novelty
@@ -194,13 +210,13 @@ class MiqdEmitter
 
  private:
   static GradientEmitterParams common(const MiqdEmitterParams& p) {
-    if (!(p.mi_weight >= 0.0) || !std::isfinite(p.mi_weight)) {
-      throw ConfigError("MiqdEmitter: mi_weight (lambda) must be finite and >= 0");
+    if (!(p.intrinsic_weight >= 0.0) || !std::isfinite(p.intrinsic_weight)) {
+      throw ConfigError("MiqdEmitter: intrinsic_weight (lambda) must be finite and >= 0");
     }
     return {.share = p.share, .critic_steps = p.critic_steps, .batch_size = p.batch_size,
             .buffer_capacity = p.buffer_capacity, .critic = p.critic,
-            .policy_gradient = p.policy_gradient, .intrinsic_weight = p.mi_weight,
-            .intrinsic_scale = p.mi_scale};
+            .policy_gradient = p.policy_gradient, .intrinsic_weight = p.intrinsic_weight,
+            .intrinsic_scale = p.intrinsic_scale};
   }
   static intrinsic_params_type with_critic_batch(intrinsic_params_type ip, const MiqdEmitterParams& p) {
     if constexpr (std::is_same_v<intrinsic_params_type, intrinsic::MineParams>) {

@@ -26,8 +26,15 @@ struct PgEmitterParams {
   double share = 0.5;                ///< fraction of each batch filled, greedy actor included (PGA-ME: 50 of 100)
   bool inject_greedy_actor = true;   ///< offer the greedy team actor as one offspring per iteration
   std::size_t critic_steps = 300;    ///< MATD3 critic steps per iteration (PGA-ME: 300, one actor step every policy_delay)
+  std::size_t batch_size = 256;      ///< transitions per critic (and actor) step
   std::size_t buffer_capacity = rl::ReplayBuffer<>::default_capacity;  ///< replay buffer size in transitions (1e6)
-  rl::Matd3Params matd3{};           ///< critic, greedy actor, smoothing, batch 256, delay 2
+  rl::TwinCriticParams critic{};     ///< the twin critic (256-256, lr 3e-4, gamma 0.99, tau 0.005)
+  rl::GreedyActorParams actor{};     ///< the greedy team actor (lr 3e-4, tau 0.005)
+  rl::TargetSmoothingParams smoothing{};  ///< MATD3 target policy smoothing (0.2, clipped to 0.5)
+  std::size_t policy_delay = 2;      ///< one actor step every `policy_delay` critic steps
+  /// Soft-update the target critic after every critic step (QDax PGA-ME) rather than only
+  /// with the delayed actor step (the TD3 paper).
+  bool critic_target_every_step = true;
   variation::PolicyGradientParams policy_gradient{};  ///< PG steps (100), lr 1e-3, batch 256
   /// The novelty reward when the emitter's Reward is intrinsic::Novelty: k = 5 nearest, a
   /// FIFO of 10000 state descriptors, threshold 0.1 (QDax QD-PG); scored on the fragment
@@ -36,6 +43,20 @@ struct PgEmitterParams {
   intrinsic::NoveltyParams novelty{.source = intrinsic::DescriptorSource::fragment};
   descriptor::FragmentParams fragments{};  ///< K of the fd_t stored when the Reward reads them
   double intrinsic_weight = 1.0;     ///< lambda of r + lambda I (RewardUse::add only)
+
+  /// Budgets and networks for a small task (GradientEmitterParams::small(), with the actor
+  /// at lr 1e-3): 40 critic steps on batches of 64, a 64-64 critic, 20 PG steps.
+  static PgEmitterParams small() {
+    const GradientEmitterParams g = GradientEmitterParams::small();
+    PgEmitterParams p;
+    p.critic_steps = g.critic_steps;
+    p.batch_size = g.batch_size;
+    p.buffer_capacity = g.buffer_capacity;
+    p.critic = g.critic;
+    p.actor.learning_rate = 1e-3;
+    p.policy_gradient = g.policy_gradient;
+    return p;
+  }
 };
 
 namespace detail {
@@ -106,14 +127,14 @@ class PgEmitter : public detail::pg_base<Reward, Use> {
 
  private:
   static GradientEmitterParams common(const PgEmitterParams& p) {
-    if (p.matd3.batch_size == 0) throw ConfigError("PgEmitter: matd3.batch_size must be positive");
-    return {.share = p.share, .critic_steps = p.critic_steps, .batch_size = p.matd3.batch_size,
-            .buffer_capacity = p.buffer_capacity, .critic = p.matd3.critic,
+    if (p.batch_size == 0) throw ConfigError("PgEmitter: batch_size must be positive");
+    return {.share = p.share, .critic_steps = p.critic_steps, .batch_size = p.batch_size,
+            .buffer_capacity = p.buffer_capacity, .critic = p.critic,
             .policy_gradient = p.policy_gradient, .intrinsic_weight = p.intrinsic_weight};
   }
   static ActorTargetsParams actor(const PgEmitterParams& p) {
-    return {.actor = p.matd3.actor, .smoothing = p.matd3.smoothing, .policy_delay = p.matd3.policy_delay,
-            .critic_target_every_step = p.matd3.critic_target_every_step,
+    return {.actor = p.actor, .smoothing = p.smoothing, .policy_delay = p.policy_delay,
+            .critic_target_every_step = p.critic_target_every_step,
             .injection = p.inject_greedy_actor ? Injection::one_per_batch : Injection::none};
   }
   static auto fragments(const PgEmitterParams& p) {

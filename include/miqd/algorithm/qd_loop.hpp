@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cmath>
+#include <optional>
 #include <concepts>
 #include <cstddef>
 #include <cstdint>
@@ -30,6 +31,7 @@
 #include <miqd/core/rng.hpp>
 #include <miqd/env/concepts.hpp>
 #include <miqd/env/rollout.hpp>
+#include <miqd/env/task_facts.hpp>
 #include <miqd/io/record.hpp>
 #include <miqd/nn/init.hpp>
 #include <miqd/nn/team.hpp>
@@ -44,13 +46,25 @@ struct LoopParams {
   std::size_t init_teams = 64;   ///< random teams evaluated to seed the archive
   std::size_t threads = 1;       ///< worker threads; results never depend on it
   std::uint64_t seed = 0;        ///< root seed of the run
-  double fitness_offset = 0.0;   ///< subtracted from every fitness in the QD-score (archive::metrics)
+  /// Subtracted from every fitness in the QD-score (archive::metrics). Unset: the task's,
+  /// env::fitness_offset(environment, episode length) (its lowest per-step reward times the
+  /// episode length where it declares one, else 0); QdLoop::fitness_offset() says which.
+  std::optional<double> fitness_offset{};
   env::RolloutOptions rollout{}; ///< episode length and exploration noise of evaluations
   std::vector<std::size_t> actor_hidden = {64, 64};  ///< hidden widths of each agent's actor
   /// Gain of the initial teams' uniform fan-in initialisation: W ~ U(+-gain / sqrt(fan_in)).
   /// sqrt(3) is LeCun uniform (variance 1 / fan_in), QDax's policy initialiser; with gain 1
   /// the initial MaMuJoCo robots barely move and every team lands in the same cell.
   double init_gain = 1.7320508075688772;
+
+  /// A loop for a small task: 8 teams per iteration, 32 initial teams, one hidden layer of
+  /// 16 units per actor (the emitters' small() presets go with it).
+  static LoopParams small() {
+    LoopParams p;
+    p.init_teams = 32;
+    p.actor_hidden = {16};
+    return p;
+  }
 };
 
 /// @brief What one emitter's offspring did in an iteration.
@@ -172,7 +186,7 @@ typename Parts::emitters_type default_emitters() {
  * @code{.cpp}
  * using Algo = miqd::algorithm::MapElitesMA<miqd::env::CoopPoint>;
  * Algo algo({.batch_size = 32, .seed = 1}, miqd::env::CoopPoint{},
- *           miqd::archive::Grid({.cells_per_dim = {16, 16}}, 1));  // size fixed below
+ *           miqd::archive::Grid({.cells_per_dim = {16, 16}}));  // sized to the team here
  * algo.initialise();
  * for (int i = 0; i < 100; ++i) algo.step();
  * @endcode
@@ -198,7 +212,10 @@ typename Parts::emitters_type default_emitters() {
  * a checkpoint taken after iteration i continues exactly as the uninterrupted run.
  *
  * The archive passed in is resized to the team vector if its solution size does not match
- * (it must be empty then).
+ * (it must be empty then): `archive::Grid({.cells_per_dim = {32, 32}})`, built without a
+ * solution size, is sized here. One built without bounds covers the task's descriptor box
+ * (env::descriptor_box). The QD-score's offset is LoopParams::fitness_offset, or the task's
+ * (env::fitness_offset).
  */
 template <class Parts>
 class QdLoop {
@@ -267,6 +284,24 @@ class QdLoop {
       throw ConfigError("QdLoop: archive has " + std::to_string(archive_.descriptor_size()) +
                         " descriptor dimensions but the environment's feature size is " +
                         std::to_string(env_.feature_size()));
+    }
+    // An archive built without bounds covers the task's descriptor box.
+    if constexpr (requires { archive_.tessellation().uses_task_box(); }) {
+      const auto& tess = archive_.tessellation();
+      const env::DescriptorBox box = env::descriptor_box(env_);
+      if (tess.uses_task_box() && (tess.params().lower != box.lower || tess.params().upper != box.upper)) {
+        if (!archive_.empty()) {
+          throw ConfigError("QdLoop: the archive was built without bounds (for the task's descriptor box) and "
+                            "already holds elites of another box");
+        }
+        archive_ = archive_type(tess.with_box(box.lower, box.upper));
+      }
+    }
+    {
+      const std::size_t steps =
+          params_.rollout.episode_length != 0 ? params_.rollout.episode_length : env_.max_episode_steps();
+      fitness_offset_ = params_.fitness_offset ? *params_.fitness_offset : env::fitness_offset(env_, steps);
+      if (!std::isfinite(fitness_offset_)) throw ConfigError("QdLoop: fitness_offset must be finite");
     }
     if (archive_.solution_size() != layout_.num_parameters()) {
       if (!archive_.empty()) {
@@ -421,13 +456,15 @@ class QdLoop {
   [[nodiscard]] const environment_type& environment() const noexcept { return env_; }
   /// The loop's hyper-parameters.
   [[nodiscard]] const LoopParams& params() const noexcept { return params_; }
+  /// The QD-score's offset in use: LoopParams::fitness_offset, or the task's.
+  [[nodiscard]] double fitness_offset() const noexcept { return fitness_offset_; }
   /// Iterations completed (0 right after initialise()).
   [[nodiscard]] std::size_t iteration() const noexcept { return iteration_; }
   /// Episodes evaluated so far.
   [[nodiscard]] std::size_t evaluations() const noexcept { return evaluations_; }
   /// QD-score, coverage and max fitness of the archive now.
   [[nodiscard]] archive::Metrics metrics() const {
-    return archive::metrics(archive_, params_.fitness_offset);
+    return archive::metrics(archive_, fitness_offset_);
   }
 
   /**
@@ -504,7 +541,7 @@ class QdLoop {
 
   context_type context() {
     return context_type{archive_, layout_, env_, pool_, params_.rollout, iteration_, &phases_, &replay_buffers_,
-                        &evaluator_, params_.fitness_offset};
+                        &evaluator_, fitness_offset_};
   }
 
   bool needs_transitions() const {
@@ -619,6 +656,7 @@ class QdLoop {
   }
 
   LoopParams params_;
+  double fitness_offset_ = 0.0;  // params_.fitness_offset, or the task's
   environment_type env_;
   nn::TeamLayout layout_;
   archive_type archive_;

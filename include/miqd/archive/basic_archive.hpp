@@ -113,6 +113,30 @@ class BasicArchive {
   BasicArchive(T tessellation, std::size_t solution_size)
       : tess_(std::move(tessellation)), solution_size_(solution_size) {
     if (solution_size_ == 0) throw ConfigError("archive: solution_size must be at least 1");
+    allocate();
+  }
+
+  /**
+   * @brief An empty archive over the tessellation built from `params`, without a solution
+   * size: the QdLoop it is given to sizes it to its teams (add() refuses until then).
+   * @param params tessellation parameters.
+   * @throws miqd::ConfigError on invalid parameters.
+   */
+  explicit BasicArchive(const params_type& params) : BasicArchive(T(params)) {}
+
+  /**
+   * @brief An empty archive over an existing tessellation, without a solution size (see
+   * above). @param tessellation the cells.
+   */
+  explicit BasicArchive(T tessellation) : tess_(std::move(tessellation)), solution_size_(0) { allocate(); }
+
+  /// Number of cells.
+  [[nodiscard]] std::size_t capacity() const noexcept { return fitness_.size(); }
+  /// Whether the archive has a solution size (false only for one built without it).
+  [[nodiscard]] bool sized() const noexcept { return solution_size_ > 0; }
+
+ private:
+  void allocate() {
     const std::size_t n = tess_.num_cells();
     // 2^32 cells of 2^32 floats would wrap the size of the solution array to 0.
     if (solution_size_ > std::numeric_limits<std::size_t>::max() / n) {
@@ -131,8 +155,7 @@ class BasicArchive {
     touched_.reserve(n);
   }
 
-  /// Number of cells.
-  [[nodiscard]] std::size_t capacity() const noexcept { return fitness_.size(); }
+ public:
   /// Number of occupied cells.
   [[nodiscard]] std::size_t size() const noexcept { return occupied_.size(); }
   /// True when no cell is occupied.
@@ -392,6 +415,10 @@ InsertCounts BasicArchive<T>::add(std::span<const float> solutions,
                                   std::span<const float> descriptors,
                                   std::span<InsertStatus> status) {
   const std::size_t batch = fitness.size();
+  if (solution_size_ == 0) {
+    throw Error("archive add: the archive has no solution size (one built without it is sized by the QdLoop it "
+                "is given to; otherwise pass the solution size to its constructor)");
+  }
   detail_check("archive add: solutions (batch x solution_size)", solutions.size(),
                batch * solution_size_);
   detail_check("archive add: descriptors (batch x descriptor_size)", descriptors.size(),

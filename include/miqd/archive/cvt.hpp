@@ -38,8 +38,8 @@ namespace miqd::archive {
 struct CvtParams {
   std::size_t num_cells = 1024;          ///< number of cells (centroids); >= 1
   std::size_t dims = 2;                  ///< descriptor dimension; >= 1
-  std::vector<double> lower{};           ///< lower bound per dimension; empty means 0 everywhere
-  std::vector<double> upper{};           ///< upper bound per dimension; empty means 1 everywhere
+  std::vector<double> lower{};           ///< lower bound per dimension; empty (with upper): the task's box, 0 everywhere until a QdLoop gives it
+  std::vector<double> upper{};           ///< upper bound per dimension; empty (with lower): the task's box, 1 everywhere until a QdLoop gives it
   std::size_t num_samples = 50000;       ///< uniform samples the k-means runs on; >= num_cells
   std::size_t kmeans_iterations = 30;    ///< maximum Lloyd iterations (stops early when no sample changes cell); 0 keeps the initial centroids
   std::uint64_t seed = 0;                ///< seed of the samples; the same seed gives the same centroids
@@ -90,6 +90,7 @@ class CvtTessellation {
   template <class Progress>
     requires std::invocable<Progress&, std::size_t, std::size_t>
   CvtTessellation(CvtParams params, Progress progress) : p_(std::move(params)) {
+    task_box_ = p_.lower.empty() && p_.upper.empty();
     validate();
     Rng rng(p_.seed);
     const std::size_t d = p_.dims;
@@ -137,6 +138,20 @@ class CvtTessellation {
   [[nodiscard]] std::size_t dims() const noexcept { return p_.dims; }
   /// The parameters, with default bounds filled in.
   [[nodiscard]] const CvtParams& params() const noexcept { return p_; }
+  /// Whether the bounds were left empty, for the task's descriptor box: a QdLoop then
+  /// rebuilds the CVT over env::descriptor_box(environment) (computing its centroids again)
+  /// when that box is not the unit box.
+  [[nodiscard]] bool uses_task_box() const noexcept { return task_box_; }
+  /// The same CVT parameters over another box (its centroids computed for it).
+  /// @param lower lower corner. @param upper upper corner.
+  [[nodiscard]] CvtTessellation with_box(std::vector<double> lower, std::vector<double> upper) const {
+    CvtParams p = p_;
+    p.lower = std::move(lower);
+    p.upper = std::move(upper);
+    CvtTessellation t(std::move(p));
+    t.task_box_ = task_box_;
+    return t;
+  }
   /// All centroids, num_cells() x dims() floats, each centroid contiguous.
   [[nodiscard]] std::span<const float> centroids() const noexcept { return centroids_; }
   /// The centroid of one cell. @param cell index in [0, num_cells()).
@@ -263,6 +278,7 @@ class CvtTessellation {
   }
 
   CvtParams p_;
+  bool task_box_ = false;  // bounds left empty at construction
   std::vector<float> centroids_;  // num_cells x dims, centroid-major
   std::vector<float> soa_;        // dims x num_cells, for the lookup
 };

@@ -28,8 +28,8 @@ namespace miqd::archive {
  */
 struct GridParams {
   std::vector<std::size_t> cells_per_dim{};///< cells along each descriptor dimension (its size is the descriptor dimension); each >= 1
-  std::vector<double> lower{};             ///< lower bound per dimension; empty means 0 everywhere
-  std::vector<double> upper{};             ///< upper bound per dimension; empty means 1 everywhere
+  std::vector<double> lower{};             ///< lower bound per dimension; empty (with upper): the task's box, 0 everywhere until a QdLoop gives it
+  std::vector<double> upper{};             ///< upper bound per dimension; empty (with lower): the task's box, 1 everywhere until a QdLoop gives it
 };
 
 /**
@@ -59,6 +59,7 @@ class GridTessellation {
    *         non-finite bounds, lower >= upper, or more than 2^32 cells.
    */
   explicit GridTessellation(GridParams params) : p_(std::move(params)) {
+    task_box_ = p_.lower.empty() && p_.upper.empty();
     const std::size_t d = p_.cells_per_dim.size();
     if (d == 0) throw ConfigError("grid archive: cells_per_dim is empty");
     if (p_.lower.empty()) p_.lower.assign(d, 0.0);
@@ -92,6 +93,18 @@ class GridTessellation {
   [[nodiscard]] std::size_t dims() const noexcept { return p_.cells_per_dim.size(); }
   /// The parameters, with default bounds filled in.
   [[nodiscard]] const GridParams& params() const noexcept { return p_; }
+  /// Whether the bounds were left empty, for the task's descriptor box: a QdLoop then
+  /// rebuilds the grid over env::descriptor_box(environment).
+  [[nodiscard]] bool uses_task_box() const noexcept { return task_box_; }
+  /// The same grid over another box. @param lower lower corner. @param upper upper corner.
+  [[nodiscard]] GridTessellation with_box(std::vector<double> lower, std::vector<double> upper) const {
+    GridParams p = p_;
+    p.lower = std::move(lower);
+    p.upper = std::move(upper);
+    GridTessellation t(std::move(p));
+    t.task_box_ = task_box_;
+    return t;
+  }
   /// Cells along each dimension.
   [[nodiscard]] std::span<const std::size_t> cells_per_dim() const noexcept {
     return p_.cells_per_dim;
@@ -188,6 +201,7 @@ class GridTessellation {
 
  private:
   GridParams p_;
+  bool task_box_ = false;  // bounds left empty at construction
   std::size_t num_cells_ = 0;
 };
 

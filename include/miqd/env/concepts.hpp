@@ -58,13 +58,19 @@ struct StepResult {
  * - the spans returned by observation(), state() and features() stay valid until the next
  *   call to reset() or step(), and their sizes match the size queries;
  * - `reset(rng)` with equal stream states gives equal initial states;
- * - features() after reset() is phi of the initial state; each component is in [0, 1]
- *   (for feet contacts: 1 when the foot touches the ground), so that the episode
- *   descriptor, their mean over the episode (paper eq. 15), lies in the unit box;
+ * - features() after reset() is phi of the initial state; each component is in the task's
+ *   descriptor box, [0, 1] unless it declares another (for feet contacts: 1 when the foot
+ *   touches the ground), so that the episode descriptor, their mean over the episode
+ *   (paper eq. 15), lies in that box;
  * - a copy is an independent environment (it may share immutable data such as a
  *   compiled physics model): each worker thread steps its own copy.
  *
- * @see env::StepResult, env::JointPolicy
+ * Optional declarations (env/task_facts.hpp), which the archive and the loop take unless
+ * told otherwise: `ce.descriptor_lower()` and `ce.descriptor_upper()` (std::vector<double>
+ * of feature_size() values: the descriptor box, env::descriptor_box) and
+ * `ce.lowest_step_reward()` (double: the QD-score's offset per step, env::fitness_offset).
+ *
+ * @see env::StepResult, env::JointPolicy, env::descriptor_box, env::lowest_step_reward
  */
 template <class E>
 concept Environment =

@@ -138,6 +138,12 @@ class CoopPoint {
   [[nodiscard]] std::size_t feature_size() const noexcept { return coordinates(); }
   /// @brief The episode length T (truncation).
   [[nodiscard]] std::size_t max_episode_steps() const noexcept { return params_.episode_length; }
+  /// The exact lowest per-step reward, -(s + c) per coordinate: each coordinate moves at
+  /// most s away from the goal and pays at most c (env::lowest_step_reward; the QD-score's
+  /// offset of a QdLoop on this task is this times the episode length).
+  [[nodiscard]] double lowest_step_reward() const noexcept {
+    return -(params_.step_size + params_.action_cost) * static_cast<double>(params_.num_agents * params_.dims_per_agent);
+  }
   /// @brief Total number of coordinates N = n d.
   [[nodiscard]] std::size_t coordinates() const noexcept {
     return params_.num_agents * params_.dims_per_agent;

@@ -583,7 +583,7 @@ alg::GradientEmitterParams toy_gradient_params() {
 
 TEST_CASE("MiqdEmitter with intrinsic::BdDistance: builds its reward on the stored fragments, adds it, in a loop") {
   auto mi = miqd::test::toy_miqd();
-  mi.mi_weight = 0.5;
+  mi.intrinsic_weight = 0.5;
   // Left out, the reward's parameters read the fragments MIQD stores.
   const auto defaults = MiqdBdParts::gradient_emitter_type::default_intrinsic_params(mi);
   CHECK(defaults.source == miqd::intrinsic::DescriptorSource::fragment);

@@ -59,9 +59,9 @@ Params small_budget(Params p) {
   p.buffer_capacity = 2000;
   p.policy_gradient.steps = 3;
   p.policy_gradient.batch_size = 32;
-  if constexpr (requires { p.matd3; }) {
-    p.matd3.batch_size = 32;
-    p.matd3.critic.hidden_sizes = {16, 16};
+  if constexpr (requires { p.policy_delay; }) {  // PGA-ME's, QD-PG's and DCG-ME's critics
+    p.batch_size = 32;
+    p.critic.hidden_sizes = {16, 16};
   }
   return p;
 }

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include <miqd/env/mujoco/mamujoco.hpp>
+#include <miqd/env/task_facts.hpp>
 
 #include "env/mujoco/support.hpp"
 
@@ -234,4 +235,22 @@ TEST_CASE("Walker2d: the state clips qvel to [-10, 10], local observations do no
   const auto o = e.observation(0);  // foot_joint q5 v5 first
   CHECK(o[1] == -30.0f);
   CHECK(o[o.size() - 3] == 25.0f);  // root qvel[0]
+}
+
+TEST_CASE("each robot declares QDax's reward offset as its lowest per-step reward, and its unit box") {
+  struct Expected {
+    const char* task;
+    double lowest;
+  };
+  // QDax's per-robot reward offsets (qdax/environments/__init__.py), negated.
+  for (const Expected& e : {Expected{"halfcheetah-2x3", -9.231}, Expected{"ant-4x2", -3.24},
+                            Expected{"walker2d-2x3", -1.413}, Expected{"humanoid-9x8", 0.0}}) {
+    CAPTURE(e.task);
+    miqd::env::mujoco::TaskOptions options;
+    options.episode_length = 250;
+    const miqd::env::mujoco::MaMuJoCo env(e.task, options);
+    CHECK(miqd::env::lowest_step_reward(env) == e.lowest);
+    CHECK(miqd::env::fitness_offset(env, env.max_episode_steps()) == doctest::Approx(std::min(0.0, e.lowest) * 250));
+    CHECK(miqd::env::descriptor_box(env).unit());  // feet contacts
+  }
 }

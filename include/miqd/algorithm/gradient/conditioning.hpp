@@ -21,6 +21,7 @@
 #include <miqd/core/error.hpp>
 #include <miqd/core/rng.hpp>
 #include <miqd/descriptor/concepts.hpp>
+#include <miqd/env/task_facts.hpp>
 #include <miqd/rl/replay_buffer.hpp>
 
 namespace miqd::algorithm {
@@ -157,7 +158,7 @@ class Unconditioned {
 /// "randomly").
 enum class TargetDescriptor {
   archive_elite,  ///< the descriptor of an elite drawn uniformly from the archive
-  uniform_box,    ///< uniform in the descriptor box [0, 1]^F
+  uniform_box,    ///< uniform in the descriptor box (the archive's; [0, 1]^F for the shipped tasks)
 };
 
 /**
@@ -193,6 +194,9 @@ class BatchTarget {
     if (groups_ == 0) throw ConfigError("BatchTarget: groups (MiqdEmitterParams::target_groups, fd* per critic batch) must be at least 1");
   }
 
+  /// The descriptor box TargetDescriptor::uniform_box draws in (the emitter gives the
+  /// archive's before setup(); unset: [0, 1]^F). @param box the box.
+  void use_box(const env::DescriptorBox& box) { box_ = box; }
   /// Stores d_t (F per step).
   void setup(std::size_t f, rl::ReplayBufferLayout& layout) { layout.fragment_descriptor_size = f; }
   /// F: Q(s, u, fd*).
@@ -216,7 +220,7 @@ class BatchTarget {
     }
     targets = d;
   }
-  /// One fd* per child: an archive elite's descriptor, or uniform in [0, 1]^F.
+  /// One fd* per child: an archive elite's descriptor, or uniform in the box.
   template <class Archive>
   void offspring_targets(const Archive& archive, std::span<const std::size_t> cells, Rng& rng,
                          MatrixX<float>& targets, std::size_t) const {
@@ -227,7 +231,7 @@ class BatchTarget {
         const auto other = archive.sample(rng, 1)[0];
         targets.col(c) = ConstVectorMap<float>(archive.descriptor(other).data(), F);
       } else {
-        for (Eigen::Index f = 0; f < F; ++f) targets(f, c) = static_cast<float>(rng.uniform());
+        for (Eigen::Index f = 0; f < F; ++f) targets(f, c) = uniform_in_box(f, rng);
       }
     }
   }
@@ -240,7 +244,7 @@ class BatchTarget {
       d = ConstVectorMap<float>(archive.descriptor(archive.sample(rng, 1)[0]).data(), F);
     } else {
       d.resize(F);
-      for (Eigen::Index f = 0; f < F; ++f) d(f) = static_cast<float>(rng.uniform());
+      for (Eigen::Index f = 0; f < F; ++f) d(f) = uniform_in_box(f, rng);
     }
   }
   /// Adds the episode with its per-step descriptors; returns them.
@@ -258,8 +262,16 @@ class BatchTarget {
   [[nodiscard]] std::size_t groups() const noexcept { return groups_; }
 
  private:
+  // A uniform draw of dimension f of the box ([0, 1] where none was given).
+  float uniform_in_box(Eigen::Index f, Rng& rng) const {
+    const auto k = static_cast<std::size_t>(f);
+    if (k >= box_.lower.size()) return static_cast<float>(rng.uniform());
+    return static_cast<float>(box_.lower[k] + (box_.upper[k] - box_.lower[k]) * rng.uniform());
+  }
+
   StepDescriptor descriptor_;
   TargetDescriptor target_;
+  env::DescriptorBox box_{};
   std::size_t groups_ = 1;
   MatrixX<float> step_;
   VectorX<float> no_episode_;
@@ -277,11 +289,21 @@ class TransitionTarget {
   /// d' is normalised to [-1, 1] over the descriptor box.
   static constexpr TargetSpace target_space = TargetSpace::normalised;
   /**
-   * @param lower lower corner of the descriptor box, mapped to -1 (empty: 0 everywhere).
-   * @param upper upper corner, mapped to +1 (empty: 1 everywhere).
+   * @param lower lower corner of the descriptor box, mapped to -1 (empty: the archive's box,
+   *        which the emitter gives with use_box(); 0 everywhere without one).
+   * @param upper upper corner, mapped to +1 (empty: the archive's, or 1 everywhere).
    */
   explicit TransitionTarget(std::vector<double> lower = {}, std::vector<double> upper = {})
       : lower_(std::move(lower)), upper_(std::move(upper)) {}
+
+  /// The box to normalise over where none was given (the emitter passes the archive's
+  /// before setup()). @param box the box.
+  void use_box(const env::DescriptorBox& box) {
+    if (lower_.empty() && upper_.empty()) {
+      lower_ = box.lower;
+      upper_ = box.upper;
+    }
+  }
 
   /// Stores d' per step and d per episode (F each); checks the box.
   void setup(std::size_t f, rl::ReplayBufferLayout& layout) {

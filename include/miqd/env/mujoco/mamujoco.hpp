@@ -202,6 +202,9 @@ class MaMuJoCo {
   [[nodiscard]] std::size_t feature_size() const noexcept { return features_.size(); }
   /// @brief Episode length (truncation) in control steps.
   [[nodiscard]] std::size_t max_episode_steps() const noexcept { return episode_length_; }
+  /// @brief The lowest per-step reward the robot is expected to give, QDax's per-robot
+  /// reward offset negated (RobotSpec::lowest_step_reward; env::lowest_step_reward).
+  [[nodiscard]] double lowest_step_reward() const noexcept { return spec_.lowest_step_reward; }
 
   /**
    * @brief Starts an episode: qpos0 plus noise, qvel noise, then recomputes positions.

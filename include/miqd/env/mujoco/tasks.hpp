@@ -73,6 +73,10 @@ struct RobotSpec {
   double forward_weight = 1.0;             ///< weight of the forward velocity term
   double ctrl_cost_weight = 0.0;           ///< weight of the sum of squared controls
   double healthy_reward = 0.0;             ///< paid on every step (v4: also the terminal one)
+  /// The lowest per-step reward the robot is expected to give (env::lowest_step_reward):
+  /// QDax's per-robot reward offsets negated (HalfCheetah 9.231, Ant 3.24, Walker2d 1.413,
+  /// Humanoid 0), the QD-score's offset per step and DCG-ME's reward offset.
+  double lowest_step_reward = 0.0;
   Progress progress = Progress::qpos0;     ///< how x progress is read
   Health health = Health::always;          ///< which health test
   double z_lo = 0.0;                       ///< lower end of the healthy height range
@@ -130,6 +134,7 @@ inline RobotSpec half_cheetah_spec() {
   s.feet = {{"bfoot"}, {"ffoot"}};
   s.foot_names = {"bfoot", "ffoot"};
   s.floor_geom = "floor";
+  s.lowest_step_reward = -9.231;
   return s;
 }
 
@@ -166,6 +171,7 @@ inline RobotSpec ant_spec() {
   s.feet = {{"left_ankle_geom"}, {"right_ankle_geom"}, {"third_ankle_geom"}, {"fourth_ankle_geom"}};
   s.foot_names = {"leg_1", "leg_2", "leg_3", "leg_4"};
   s.floor_geom = "floor";
+  s.lowest_step_reward = -3.24;
   return s;
 }
 
@@ -203,6 +209,7 @@ inline RobotSpec walker2d_spec() {
   s.feet = {{"foot_geom"}, {"foot_left_geom"}};
   s.foot_names = {"foot", "foot_left"};
   s.floor_geom = "floor";
+  s.lowest_step_reward = -1.413;
   return s;
 }
 
@@ -260,6 +267,7 @@ inline RobotSpec humanoid_spec() {
   s.feet = {{"right_foot"}, {"left_foot"}};
   s.foot_names = {"right_foot", "left_foot"};
   s.floor_geom = "floor";
+  s.lowest_step_reward = 0.0;
   return s;
 }
 
