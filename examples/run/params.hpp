@@ -261,6 +261,7 @@ void fields_pg(V& v, P& p) {
     s("source", p.novelty.source);
   });
   v("half_window", p.fragments.half_window);
+  v("intrinsic_weight", p.intrinsic_weight);  // lambda where the reward is added (RewardUse::add)
 }
 template <class V, class P>
 void fields_dcg(V& v, P& p) {
