@@ -18,6 +18,10 @@ packages=(
   openmpi-bin        # mpirun for those tests
   python3-numpy      # tests and docs: the archive files read by numpy
   python3-matplotlib # miqd-run's pictures (scripts/miqd_plot.py)
+  python3-dev        # the Python package miqd (python/): the interpreter's headers
+  pybind11-dev       # the Python package's bindings
+  python3-pytest     # the Python package's tests (tests/python)
+  python3-pandas     # Run.dataframe() and its test (optional for users)
   clang              # fuzz targets (libFuzzer) and the ThreadSanitizer build
   libclang-rt-14-dev # clang's sanitizer and libFuzzer runtimes (-fsanitize=fuzzer,address)
 )

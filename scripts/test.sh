@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The whole test suite, from a fresh Debian machine:
 #   1. installs what is missing (scripts/install-deps.sh);
-#   2. builds everything (library tests, examples, benchmarks, the MPI evaluator) in Release
-#      with -Werror and runs the tests with CTest (the MPI ones under mpirun on 1-3 processes);
+#   2. builds everything (library tests, examples, benchmarks, the MPI evaluator, the Python
+#      package) in Release with -Werror and runs the tests with CTest (the MPI ones under
+#      mpirun on 1-3 processes, the Python package's with pytest);
 #   3. builds the Doxygen documentation of include/ (warnings are errors);
 #   4. builds the unit tests again under AddressSanitizer + UndefinedBehaviorSanitizer and
 #      runs them, skipping the test suite named "slow";
@@ -21,7 +22,7 @@ jobs=${MIQD_JOBS:-$(nproc)}
 echo "== release build and tests"
 cmake -S "$here" -B "$root/release" -DCMAKE_BUILD_TYPE=Release \
   -DMIQD_BUILD_TESTS=ON -DMIQD_BUILD_EXAMPLES=ON -DMIQD_BUILD_BENCHMARKS=ON -DMIQD_BUILD_DOCS=ON \
-  -DMIQD_WITH_MPI=ON
+  -DMIQD_WITH_MPI=ON -DMIQD_BUILD_PYTHON=ON
 cmake --build "$root/release" -j "$jobs"
 ctest --test-dir "$root/release" --output-on-failure -j "$jobs"
 

@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <tuple>
@@ -102,6 +103,21 @@ struct ArchiveShape {
 };
 
 /**
+ * Builds the loop `Loop` from `args` and returns `use(loop)`; a `use` that takes a
+ * std::unique_ptr<Loop> (the Python module, whose Algorithm keeps the loop past this call)
+ * is given the loop itself. A loop owns its thread pool, so it cannot move once built.
+ */
+template <class Loop, class Use, class... Args>
+int hand_over(Use& use, Args&&... args) {
+  auto loop = std::make_unique<Loop>(std::forward<Args>(args)...);
+  if constexpr (std::is_invocable_v<Use&, std::unique_ptr<Loop>&&>) {
+    return use(std::move(loop));
+  } else {
+    return use(*loop);
+  }
+}
+
+/**
  * Builds the algorithm `name` over `env` and `archive` and returns `use(algo)`: one
  * instantiation of the generic loop per (algorithm, environment, archive) type.
  */
@@ -112,14 +128,12 @@ int with_algorithm(const std::string& name, const miqd::algorithm::LoopParams& p
   if (name == "map-elites") {
     auto ga = settings.ga;
     ga.share = 1.0;
-    run_loop_t<alg::MapElitesMA<Env, Archive>> algo(params, std::move(env), std::move(archive),
+    return hand_over<run_loop_t<alg::MapElitesMA<Env, Archive>>>(use, params, std::move(env), std::move(archive),
                                         std::tuple<alg::GaEmitter>(alg::GaEmitter(ga)));
-    return use(algo);
   }
   if (name == "pga-me") {
-    run_loop_t<alg::PgaMapElitesMA<Env, Archive>> algo(params, std::move(env), std::move(archive),
+    return hand_over<run_loop_t<alg::PgaMapElitesMA<Env, Archive>>>(use, params, std::move(env), std::move(archive),
                                            alg::pga_me_emitters(settings.pg, settings.ga));
-    return use(algo);
   }
   if (name == "qd-pg") {
     // QDax's split: quality 34, diversity 33, genetic 33 (of 100).
@@ -128,18 +142,16 @@ int with_algorithm(const std::string& name, const miqd::algorithm::LoopParams& p
     diversity.share = 0.33;
     auto ga = settings.ga;
     ga.share = 0.33;
-    run_loop_t<alg::QdPgMA<Env, Archive>> algo(params, std::move(env), std::move(archive),
+    return hand_over<run_loop_t<alg::QdPgMA<Env, Archive>>>(use, params, std::move(env), std::move(archive),
                                    alg::qd_pg_emitters(quality, diversity, ga));
-    return use(algo);
   }
   if (name == "dcg-me" || name == "dcrl-me") {
     // One loop type, two parameter sets (DcrlMapElitesMA is DcgMapElitesMA with
     // DcgEmitterParams::dcrl_me()). Unless set, the reward offset of similarity x
     // max(r + offset, 0) is the task's lowest per-step reward (DcgEmitterParams).
-    run_loop_t<alg::DcgMapElitesMA<Env, Archive>> algo(params, std::move(env), std::move(archive),
+    return hand_over<run_loop_t<alg::DcgMapElitesMA<Env, Archive>>>(use, params, std::move(env), std::move(archive),
                                            alg::dcg_me_emitters(name == "dcg-me" ? settings.dcg : settings.dcrl,
                                                                 settings.ga));
-    return use(algo);
   }
   // MIQD and its ablations: one alias each, the gradient emitter's parts built here.
   auto miqd = [&]<class Algo>(std::type_identity<Algo>) {
@@ -153,11 +165,10 @@ int with_algorithm(const std::string& name, const miqd::algorithm::LoopParams& p
         return Descriptor();
       }
     }();
-    run_loop_t<Algo> algo(params, std::move(env), std::move(archive),
+    return hand_over<run_loop_t<Algo>>(use, params, std::move(env), std::move(archive),
                           alg::miqd_emitters(Gradient(settings.miqd, std::move(descriptor),
                                                       Candidates(settings.target_teams)),
                                              settings.cem, settings.ga));
-    return use(algo);
   };
   if (name == "miqd") return miqd(std::type_identity<alg::Miqd<Env, Archive>>{});
   if (name == "miqd-episode-descriptor") {

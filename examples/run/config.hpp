@@ -153,6 +153,35 @@ inline std::string get(const Config& c, const std::string& key) {
   throw std::invalid_argument("run::get: unknown key '" + key + "'");
 }
 
+#ifdef MIQD_EXAMPLES_HAVE_JSON
+/**
+ * Sets every key of the JSON object `j` (the keys of a config file: values as strings or
+ * unsigned integers, "resume" as true or false, "params" as run/params.hpp reads it);
+ * `where` starts the messages ("--config 'f.json'").
+ */
+inline void apply_json(Config& c, const nlohmann::json& j, const std::string& where) {
+  if (!j.is_object()) throw UsageError(where + ": must hold a JSON object");
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    const auto& v = it.value();
+    const std::string what = where + ": key '" + it.key() + "'";
+    if (it.key() == "resume") {
+      if (!v.is_boolean()) throw UsageError(what + " must be true or false, got " + v.dump());
+      c.resume = v.get<bool>();
+      continue;
+    }
+    if (it.key() == "params") {
+      read_params(c.params, v, where + ": params");
+      continue;
+    }
+    std::string value;
+    if (v.is_string()) value = v.get<std::string>();
+    else if (v.is_number_unsigned()) value = std::to_string(v.get<std::uint64_t>());
+    else throw UsageError(what + " must be a string or unsigned integer, got " + v.dump());
+    set(c, it.key(), value, what);
+  }
+}
+#endif
+
 /// Reads a JSON object of the same keys (values as strings or unsigned integers; "resume"
 /// as true or false). The whole file must be that one object, each key once.
 inline void load_file(Config& c, const std::string& path) {
@@ -210,24 +239,7 @@ inline void load_file(Config& c, const std::string& path) {
   }
   if (!j.is_object()) throw UsageError(where + ": must hold a JSON object");
   if (!duplicate.empty()) throw UsageError(where + ": duplicate key '" + duplicate + "'");
-  for (auto it = j.begin(); it != j.end(); ++it) {
-    const auto& v = it.value();
-    const std::string what = where + ": key '" + it.key() + "'";
-    if (it.key() == "resume") {
-      if (!v.is_boolean()) throw UsageError(what + " must be true or false, got " + v.dump());
-      c.resume = v.get<bool>();
-      continue;
-    }
-    if (it.key() == "params") {
-      read_params(c.params, v, where + ": params");
-      continue;
-    }
-    std::string value;
-    if (v.is_string()) value = v.get<std::string>();
-    else if (v.is_number_unsigned()) value = std::to_string(v.get<std::uint64_t>());
-    else throw UsageError(what + " must be a string or unsigned integer, got " + v.dump());
-    set(c, it.key(), value, what);
-  }
+  apply_json(c, j, where);
 #else
   (void)c;
   throw UsageError(where + ": this build of miqd-run has no JSON support (install nlohmann-json3-dev)");

@@ -199,18 +199,26 @@ inline std::string exact(float v) {
 }
 
 /**
- * Replays `e` in `env` with `stream` and prints the episode to `out` as CSV: the step table
- * (step, reward, feature_0 .. feature_F-1), a blank line, then the summary table (cell,
- * iteration, batch_index, return, archive_fitness, steps, descriptor_0 .. descriptor_F-1).
+ * Replays `e` in `env` with `stream` for `episode_length` steps, its transitions recorded.
+ * Throws when the episode is invalid.
  */
 template <class Env>
-void print_replay(Env env, const Elite& e, ReplayStream stream, std::size_t episode_length, std::FILE* out) {
+miqd::env::EpisodeResult replay_episode(Env env, const Elite& e, ReplayStream stream, std::size_t episode_length) {
   miqd::nn::TeamPolicy<float> team(*e.layout, std::span<const float>(e.solution));
   miqd::env::RolloutOptions options = e.rollout;
   options.episode_length = episode_length;
   options.record_transitions = true;
-  const auto r = miqd::env::evaluate(team, env, stream.rng, options);
+  auto r = miqd::env::evaluate(team, env, stream.rng, options);
   if (!r.valid) throw std::runtime_error("evaluate: the replayed episode is invalid: " + r.problem);
+  return r;
+}
+
+/**
+ * Prints the replayed episode `r` of `e` to `out` as CSV: the step table (step, reward,
+ * feature_0 .. feature_F-1), a blank line, then the summary table (cell, iteration,
+ * batch_index, return, archive_fitness, steps, descriptor_0 .. descriptor_F-1).
+ */
+inline void print_replay(const Elite& e, const ReplayStream& stream, const miqd::env::EpisodeResult& r, std::FILE* out) {
   const auto& tr = r.transitions;
   std::fprintf(out, "step,reward");
   for (std::size_t k = 0; k < tr.feature_size; ++k) std::fprintf(out, ",feature_%zu", k);

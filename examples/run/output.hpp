@@ -214,8 +214,12 @@ class MetricsCsv {
 
   void append(const Row& r) { writer_->write_row(values(r)); }
 
- private:
-  std::vector<double> values(const Row& r) const {
+  /// The column names, in file order.
+  [[nodiscard]] const std::vector<std::string>& columns() const noexcept { return columns_; }
+
+  /// The values of `r` as its line of the file holds them (Python's Algorithm.step() gives
+  /// the same row as a dict).
+  [[nodiscard]] std::vector<double> values(const Row& r) const {
     auto d = [](std::uint64_t v) { return static_cast<double>(v); };
     std::vector<double> v = {d(r.iteration), d(r.evaluations), r.qd_score, r.coverage, r.max_fitness,
                              d(r.added), d(r.improved), d(r.invalid)};
@@ -232,6 +236,7 @@ class MetricsCsv {
     return v;
   }
 
+ private:
   std::filesystem::path path_;
   std::vector<std::string> columns_;
   std::optional<miqd::io::CsvWriter> writer_;

@@ -441,6 +441,22 @@ class QdLoop {
   /// Whether a batch was asked and not told yet (save() refuses to write then).
   [[nodiscard]] bool pending() const noexcept { return pending_; }
 
+  /// The batch last asked (what ask() returned; valid until the next ask()).
+  [[nodiscard]] const EvaluationRequest& request() const noexcept { return request_; }
+
+  /**
+   * @brief Evaluates the pending batch with the loop's own evaluator, as step() does (the
+   * same episode streams, on the loop's threads), without telling: `tell(evaluate_pending())`
+   * after ask() is step(). For a caller that looks at the results before they are told.
+   * @return one result per team of the request, in team order.
+   * @throws miqd::Error when no batch is pending.
+   */
+  results_type evaluate_pending() {
+    if (!pending_) throw Error("QdLoop::evaluate_pending: no batch is pending; ask() for one first");
+    PhaseTimer evaluation(&phases_, Phase::evaluation);
+    return evaluator_.evaluate_teams(layout_, request_.teams, request_.streams, request_.options);
+  }
+
   /// The archive of elites.
   [[nodiscard]] const archive_type& archive() const noexcept { return archive_; }
   /// The evaluator (e.g. to read what an MPI evaluator sent).
@@ -553,11 +569,8 @@ class QdLoop {
 
   // ask(), the loop's evaluator, tell().
   IterationStats evaluate_and_tell() {
-    const EvaluationRequest& request = ask();
-    PhaseTimer evaluation(&phases_, Phase::evaluation);
-    results_type results = evaluator_.evaluate_teams(layout_, request.teams, request.streams, request.options);
-    evaluation.stop();
-    return tell(std::move(results));
+    (void)ask();
+    return tell(evaluate_pending());
   }
 
   // What tell() needs of each result, checked before anything changes.
