@@ -500,17 +500,29 @@ py::dict evaluate_run(const std::string& folder, std::optional<std::size_t> cell
   return d;
 }
 
+/// A command line of miqd-run's program: "miqd.run" then `args`, as main() receives it.
+class CommandLineArgs {
+ public:
+  explicit CommandLineArgs(const std::vector<std::string>& args) : text_{"miqd.run"} {
+    text_.insert(text_.end(), args.begin(), args.end());
+    for (auto& a : text_) argv_.push_back(a.data());
+    argv_.push_back(nullptr);
+  }
+  [[nodiscard]] int argc() const { return static_cast<int>(text_.size()); }
+  [[nodiscard]] char** argv() { return argv_.data(); }
+
+ private:
+  std::vector<std::string> text_;
+  std::vector<char*> argv_;
+};
+
 /// miqd-run's program with `args` as its command line (without the program's name), the
 /// GIL released; returns its exit status.
 int run_program(const std::vector<std::string>& args) {
-  std::vector<std::string> argv_text = {"miqd.run"};
-  argv_text.insert(argv_text.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (auto& a : argv_text) argv.push_back(a.data());
-  argv.push_back(nullptr);
+  CommandLineArgs cl(args);
   py::gil_scoped_release release;
   std::fflush(stdout);
-  const int rc = run_main(static_cast<int>(argv_text.size()), argv.data());
+  const int rc = run_main(cl.argc(), cl.argv());
   std::fflush(stdout);
   std::fflush(stderr);
   return rc;
@@ -519,12 +531,8 @@ int run_program(const std::vector<std::string>& args) {
 /// The folder `args` would train into (None: a new one the run takes), after the program's
 /// own checks of the command line (a UsageError, raised as ValueError).
 std::optional<std::string> parse_run(const std::vector<std::string>& args) {
-  std::vector<std::string> argv_text = {"miqd.run"};
-  argv_text.insert(argv_text.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (auto& a : argv_text) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  const run::CommandLine cl = run::parse_command_line(static_cast<int>(argv_text.size()), argv.data(), run::task_names());
+  CommandLineArgs args_text(args);
+  const run::CommandLine cl = run::parse_command_line(args_text.argc(), args_text.argv(), run::task_names());
   if (cl.command != run::CommandLine::Command::train)
     throw py::value_error("miqd.run: these arguments do not ask for a training run");
   if (!cl.out_given && !cl.config.resume) return std::nullopt;

@@ -3,7 +3,6 @@ hand-worked coop-point dynamics, a numpy re-implementation of the team layout, a
 equality of a Python reset/act/step loop with the C++ rollout of the same team and seed."""
 
 import math
-import os
 import re
 import subprocess
 import sys
@@ -15,7 +14,6 @@ import pytest
 
 import miqd
 
-MIQD_RUN = os.environ.get("MIQD_RUN", "/work/main/build/release/examples/miqd-run")
 MUJOCO_TASKS = ["halfcheetah-2x3", "halfcheetah-6x1", "ant-2x4", "ant-4x2", "walker2d-2x3", "humanoid-9x8"]
 ALL_TASKS = [t["name"] for t in miqd.tasks()]
 LENGTH = 50  # episode length of the equality tests: short, so that the file stays fast
@@ -92,9 +90,8 @@ def test_tasks_lists_miqd_run_tasks_with_their_sizes():
         assert isinstance(by_name[name]["lowest_step_reward"], float)
 
 
-@pytest.mark.skipif(not os.path.exists(MIQD_RUN), reason=f"no miqd-run at {MIQD_RUN} (set MIQD_RUN)")
-def test_tasks_match_miqd_run_list():
-    out = subprocess.run([MIQD_RUN, "--list"], check=True, capture_output=True, text=True).stdout
+def test_tasks_match_miqd_run_list(miqd_run):
+    out = subprocess.run([miqd_run, "--list"], check=True, capture_output=True, text=True).stdout
     lines = out.split("tasks (sizes per agent, in agent order):\n", 1)[1].split("\n\n", 1)[0].splitlines()
     rows = [re.split(r"\s{2,}", line.strip()) for line in lines[1:]]  # lines[0] is the header
     tasks = miqd.tasks()
