@@ -74,7 +74,15 @@ add_library(miqd_native_flags INTERFACE)
 if(MIQD_NATIVE)
   # GCC 12 reports -Wmaybe-uninitialized inside its own AVX-512 intrinsics headers for
   # Eigen's vectorised min/max (a false positive in avx512fintrin.h, not in our code).
-  target_compile_options(miqd_native_flags INTERFACE -march=native
+  # -ffp-contract=off: GCC's default for GNU C++ fuses a * b + c into one FMA wherever it
+  # finds the pattern, even across statements, once -march=native offers FMA. The results
+  # then differ in the last bits from the baseline build's (which has no FMA), from numpy's
+  # and from any other compiler's: Rng::uniform(lo, hi), the action noise and the tasks'
+  # arithmetic would depend on the build. Off, every scalar operation is rounded as written,
+  # so a native build computes what the tests' baseline build and a numpy re-implementation
+  # compute. The kernels that want FMA (nn/detail/gemm_kernel.hpp, Eigen's products) call
+  # the FMA instructions explicitly and keep them.
+  target_compile_options(miqd_native_flags INTERFACE -march=native $<$<CXX_COMPILER_ID:GNU,Clang>:-ffp-contract=off>
     $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
 endif()
 

@@ -31,7 +31,7 @@ set(miqd_python_package ${PROJECT_BINARY_DIR}/python/miqd)
 # compiled exactly as miqd-run's (same flags, -march=native included): miqd.run() gives the
 # bit-for-bit results of miqd-run.
 pybind11_add_module(_miqd MODULE NO_EXTRAS
-  src/module.cpp src/tasks.cpp src/archives.cpp src/algorithms.cpp)
+  src/module.cpp src/rng.cpp src/tasks.cpp src/archives.cpp src/algorithms.cpp)
 target_link_libraries(_miqd PRIVATE miqd::miqd miqd_dev_flags miqd_native_flags)
 target_include_directories(_miqd PRIVATE ${PROJECT_SOURCE_DIR}/examples ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_compile_definitions(_miqd PRIVATE ${MIQD_RUN_DEFINITIONS})

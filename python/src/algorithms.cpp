@@ -211,6 +211,7 @@ class Model final : public AnyAlgorithm {
     d["episode_length"] = req->options.episode_length;
     d["action_noise"] = req->options.action_noise;
     d["transitions"] = req->options.record_transitions;
+    d["streams"] = py::cast(req->streams);  // a copy: team j's episode stream is streams.split(j)
     return d;
   }
 
@@ -595,9 +596,20 @@ the key.
           "as a dict. Initialises first when needed.")
       .def(
           "ask", [](const Algorithm& a) { return a->ask(); },
-          "The next batch to evaluate: a dict with 'teams' ((n, P) float32, one flat team vector per row, "
-          "nn::TeamLayout order), 'iteration', 'episode_length', 'action_noise' and 'transitions' (whether "
-          "tell() needs each episode's transitions). The first ask() is the initialisation's random teams.")
+          R"doc(The next batch to evaluate, as a dict:
+
+- ``teams``: (n, P) float32, one flat team vector per row (``nn::TeamLayout`` order; ``TeamPolicy``
+  reads it);
+- ``iteration`` (0: the initialisation's random teams), ``episode_length``;
+- ``action_noise``: the standard deviation of the Gaussian noise the episode adds to every action
+  component before clipping to [-1, 1] (0: the deterministic actor);
+- ``transitions``: whether tell() needs each episode's transitions;
+- ``streams``: a ``miqd.Rng``; team j's episode uses ``streams.split(j)``, the task's reset drawing
+  from it first, then, at every step, one ``normal()`` per action component in agent order
+  (``a = clip(a + action_noise * z, -1, 1)``, rounded to float32) when ``action_noise`` > 0.
+
+A task written in Python that computes the C++ task's numbers from these streams gives exactly the run
+``step()`` gives (tests/python/test_python_task.py).)doc")
       .def(
           "evaluate", [](const Algorithm& a) { return a->evaluate_pending(); },
           "Evaluates the pending batch as step() would (the same episode streams) and returns the results "

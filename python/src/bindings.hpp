@@ -20,6 +20,8 @@ namespace miqd_python {
 
 namespace py = pybind11;
 
+/// Rng (rng.cpp); bound first, as the others take and return it.
+void bind_rng(py::module_& m);
 /// tasks(), make() and Env (tasks.cpp).
 void bind_tasks(py::module_& m);
 /// GridArchive and CvtArchive (archives.cpp).
@@ -63,6 +65,24 @@ Array<T> as_array(const py::handle& obj, const std::string& what, std::initializ
   expected += shape.size() == 1 ? ",)" : ")";
   if (!ok) throw py::value_error(what + " must have shape " + expected + ", got " + shape_text(a));
   return a;
+}
+
+/**
+ * `obj` as an unsigned 64-bit integer (a seed, a stream key): a TypeError naming `what` when
+ * it is not an integer (a float is refused: a rounded seed is another stream; `alternatives`,
+ * e.g. " or None", completes the message), a ValueError when it is outside [0, 2**64).
+ */
+inline std::uint64_t u64_argument(const py::handle& obj, const std::string& what, const char* alternatives = "") {
+  if (PyBool_Check(obj.ptr()) || !PyIndex_Check(obj.ptr()))
+    throw py::type_error(what + " must be an integer" + alternatives + ", got " + std::string(py::str(py::repr(obj))));
+  const auto v = py::reinterpret_steal<py::int_>(PyNumber_Index(obj.ptr()));
+  if (!v) throw py::error_already_set();
+  const unsigned long long s = v >= py::int_(0) ? PyLong_AsUnsignedLongLong(v.ptr()) : 0;
+  if (v < py::int_(0) || PyErr_Occurred()) {
+    PyErr_Clear();
+    throw py::value_error(what + " must be in [0, 2**64), got " + std::string(py::repr(v)));
+  }
+  return static_cast<std::uint64_t>(s);
 }
 
 /// A column-major rows x steps array of env::Transitions as a (steps, rows) float32 array:

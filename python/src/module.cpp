@@ -33,6 +33,7 @@ PYBIND11_MODULE(_miqd, m) {
     }
   });
 
+  miqd_python::bind_rng(m);
   miqd_python::bind_tasks(m);
   miqd_python::bind_archives(m);
   miqd_python::bind_algorithms(m);

@@ -53,7 +53,7 @@ struct IntName {
   static constexpr auto name = py::detail::const_name("int");
 };
 struct OptionalIntName {
-  static constexpr auto name = py::detail::const_name("Optional[int]");
+  static constexpr auto name = py::detail::const_name("Optional[Union[int, miqd.Rng]]");
 };
 struct OptionalDictName {
   static constexpr auto name = py::detail::const_name("Optional[dict]");
@@ -449,7 +449,8 @@ class Env {
       throw py::value_error("reset: options are not supported (the tasks take none), got " +
                             std::string(py::str(py::repr(options))));
     }
-    if (!seed.is_none()) rng_ = Rng(parse_seed(seed, "reset: seed"));
+    if (py::isinstance<Rng>(seed)) rng_ = seed.cast<Rng>();  // e.g. Algorithm.ask()'s streams.split(j)
+    else if (!seed.is_none()) rng_ = Rng(parse_seed(seed, "reset: seed"));
     // A failure leaves the episode unusable: nothing counts as live until reset succeeds.
     phase_ = Phase::failed;
     problem_ = "the reset did not complete";
@@ -568,17 +569,7 @@ class Env {
         agents_(*task_) {}
 
   static std::uint64_t parse_seed(const py::handle& seed, const std::string& what) {
-    if (PyBool_Check(seed.ptr()) || !PyIndex_Check(seed.ptr())) {
-      throw py::type_error(what + " must be an integer or None, got " + std::string(py::str(py::repr(seed))));
-    }
-    const auto v = py::reinterpret_steal<py::int_>(PyNumber_Index(seed.ptr()));
-    if (!v) throw py::error_already_set();
-    const unsigned long long s = v >= py::int_(0) ? PyLong_AsUnsignedLongLong(v.ptr()) : 0;
-    if (v < py::int_(0) || PyErr_Occurred()) {
-      PyErr_Clear();
-      throw py::value_error(what + " must be in [0, 2**64), got " + std::string(py::repr(v)));
-    }
-    return static_cast<std::uint64_t>(s);
+    return u64_argument(seed, what, ", a miqd.Rng or None");
   }
 
   // Seeds as unsigned 64-bit integers, from any array of integers (never rounded floats).
@@ -966,9 +957,10 @@ int
 
 Parameters
 ----------
-seed : int in [0, 2**64) or None
-    The episode's random stream is ``miqd::Rng(seed)``, which the reset draws from exactly as
-    the library's rollout does (so that ``rollout(..., seeds=[seed])`` runs this episode).
+seed : int in [0, 2**64), miqd.Rng or None
+    The episode's random stream is ``miqd::Rng(seed)`` (a ``miqd.Rng``: a copy of that
+    stream, e.g. ``Algorithm.ask()["streams"].split(j)``), which the reset draws from exactly
+    as the library's rollout does (so that ``rollout(..., seeds=[seed])`` runs this episode).
     None continues the env's stream where the last reset left it (a new env's stream is
     ``miqd::Rng(0)``): still reproducible, not from the system's entropy.
 options : None

@@ -32,3 +32,56 @@ def miqd_run():
     if not path or not os.path.exists(path):
         pytest.skip("MIQD_RUN does not name a miqd-run program")
     return path
+
+
+class PyRng:
+    """miqd::Rng in pure Python, from its documented definition: SplitMix64 seeding,
+    xoshiro256**, split() by SplitMix64's mixer, 53-bit uniforms, Lemire's bounded draw."""
+    M = (1 << 64) - 1
+
+    def __init__(self, seed, stream=None):
+        if stream is not None:
+            seed = self.mix(seed) ^ self.mix((stream + 0x632BE59BD9B4E019) & self.M)
+        self.s, x = [], seed
+        for _ in range(4):
+            x = (x + 0x9E3779B97F4A7C15) & self.M
+            self.s.append(self.mix(x))
+
+    @classmethod
+    def mix(cls, z):
+        z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & cls.M
+        z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & cls.M
+        return z ^ (z >> 31)
+
+    @classmethod
+    def rotl(cls, x, k):
+        return ((x << k) | (x >> (64 - k))) & cls.M
+
+    def next(self):
+        s = self.s
+        result = (self.rotl((s[1] * 5) & self.M, 7) * 9) & self.M
+        t = (s[1] << 17) & self.M
+        s[2] ^= s[0]
+        s[3] ^= s[1]
+        s[1] ^= s[2]
+        s[0] ^= s[3]
+        s[2] ^= t
+        s[3] = self.rotl(s[3], 45)
+        return result
+
+    def split(self, key):
+        h = self.mix((key + 0x9E3779B97F4A7C15) & self.M)
+        for word in self.s:
+            h = self.mix(h ^ word)
+        return PyRng(h)
+
+    def uniform(self, low=0.0, high=1.0):
+        return low + (high - low) * ((self.next() >> 11) * 2.0 ** -53)
+
+    def uniform_int(self, n):
+        m = self.next() * n
+        if (m & self.M) < n:
+            threshold = ((1 << 64) - n) % n
+            while (m & self.M) < threshold:
+                m = self.next() * n
+        return m >> 64

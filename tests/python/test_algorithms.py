@@ -1,6 +1,7 @@
 """miqd.Algorithm: every alias of miqd-run --list, stepped, asked and told, saved and loaded."""
 import json
 import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -154,3 +155,23 @@ def test_resume_continues_a_miqd_run_folder(miqd_run, tmp_path):
     np.testing.assert_array_equal(algo.archive["cells"], three["cells"])
     np.testing.assert_array_equal(algo.archive["solutions"], three["solutions"])
     np.testing.assert_array_equal(algo.archive["fitness"], three["fitnesses"][three["cells"]])
+
+
+def test_ctrl_c_during_step_is_raised_after_the_iteration():
+    """The GIL is released during step(): Ctrl-C lands in Python once the iteration is done."""
+    code = """
+import os, signal, threading, time, miqd
+algo = miqd.Algorithm("map-elites", task="coop-point", batch=400, init_teams=8, episode_length=200)
+algo.initialise()
+threading.Timer(0.1, lambda: os.kill(os.getpid(), signal.SIGINT)).start()
+start = time.perf_counter()
+try:
+    algo.step()
+    print("not interrupted")
+except KeyboardInterrupt:
+    print(f"interrupted at iteration {algo.iteration}, pending {algo.pending}, "
+          f"after {time.perf_counter() - start:.2f} s")
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.startswith("interrupted at iteration 1, pending False"), out
+    assert float(out.split("after ")[1].split(" s")[0]) > 0.1  # the step ran past the signal

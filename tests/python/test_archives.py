@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import miqd
+from conftest import PyRng
 
 S = miqd.InsertStatus
 
@@ -268,43 +269,6 @@ def test_returned_arrays_are_copies():
     assert r["status"][0] != S.REJECTED and a.best()["objective"] == 1e6
     for k in kept:
         np.testing.assert_array_equal(earlier[k], kept[k])
-
-
-class PyRng:
-    """miqd::Rng(seed) in Python: SplitMix64 seeding, xoshiro256**, Lemire's bounded draw."""
-    M = (1 << 64) - 1
-
-    def __init__(self, seed):
-        self.s, x = [], seed
-        for _ in range(4):
-            x = (x + 0x9E3779B97F4A7C15) & self.M
-            z = ((x ^ (x >> 30)) * 0xBF58476D1CE4E5B9) & self.M
-            z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & self.M
-            self.s.append(z ^ (z >> 31))
-
-    @classmethod
-    def rotl(cls, x, k):
-        return ((x << k) | (x >> (64 - k))) & cls.M
-
-    def next(self):
-        s = self.s
-        result = (self.rotl((s[1] * 5) & self.M, 7) * 9) & self.M
-        t = (s[1] << 17) & self.M
-        s[2] ^= s[0]
-        s[3] ^= s[1]
-        s[1] ^= s[2]
-        s[0] ^= s[3]
-        s[2] ^= t
-        s[3] = self.rotl(s[3], 45)
-        return result
-
-    def uniform_int(self, n):
-        m = self.next() * n
-        if (m & self.M) < n:
-            threshold = ((1 << 64) - n) % n
-            while (m & self.M) < threshold:
-                m = self.next() * n
-        return m >> 64
 
 
 def test_sample_is_the_cpp_draw_and_only_occupied_cells():
