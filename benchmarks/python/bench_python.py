@@ -2,7 +2,7 @@
 """What calling miqd from Python costs, each figure beside its C++ reference in the same run.
 
 1. GridArchive.add: 600 batches of 256 solutions of 1500 floats into an empty 32x32 grid
-   (the pyribs workload of shared facts, row 4), against bench_archive's
+   (the pyribs workload bench_archive quotes), against bench_archive's
    BM_GridInsert_600Batches/1500, which inserts the very same numbers from C++ (the stream
    below is the benchmark's: miqd.Rng(1), normals for the solutions, then uniforms).
 2. A MAP-Elites iteration driven from Python (ask(), evaluate(), tell()) against step(),
@@ -43,6 +43,18 @@ def median_time(fn, repeats):
     return statistics.median(times)
 
 
+def cpp_seconds(args, name):
+    """The median real time of bench_archive's benchmark `name` over --repeats repetitions, in seconds."""
+    with tempfile.NamedTemporaryFile(suffix=".json") as report:
+        subprocess.run([args.bench_archive, f"--benchmark_filter=^{name}$", f"--benchmark_repetitions={args.repeats}",
+                        f"--benchmark_out={report.name}", "--benchmark_out_format=json"],
+                       capture_output=True, text=True, check=True)
+        with open(report.name) as f:
+            runs = [b for b in json.load(f)["benchmarks"] if b.get("run_type") == "iteration"]
+    scale = {"ns": 1e-9, "us": 1e-6, "ms": 1e-3, "s": 1.0}
+    return statistics.median(b["real_time"] * scale[b["time_unit"]] for b in runs)
+
+
 def insert_stream():
     """bench_archive's Stream(1500, seed 1): one shared solution buffer, per-batch fitness and descriptors."""
     rng = miqd.Rng(1)
@@ -67,22 +79,18 @@ def archive_insert(args):
           f"({python_s * 1e3 / BATCHES:.3f} ms per batch of {BATCH})")
     cpp_s = None
     if args.bench_archive and os.path.exists(args.bench_archive):
-        with tempfile.NamedTemporaryFile(suffix=".json") as report:
-            subprocess.run([args.bench_archive, "--benchmark_filter=^BM_GridInsert_600Batches/1500$",
-                            f"--benchmark_repetitions={args.repeats}", f"--benchmark_out={report.name}",
-                            "--benchmark_out_format=json"], capture_output=True, text=True, check=True)
-            runs = [b for b in json.load(open(report.name))["benchmarks"] if b.get("run_type") == "iteration"]
-        cpp_s = statistics.median(b["real_time"] for b in runs) / 1e3  # ms -> s
+        cpp_s = cpp_seconds(args, "BM_GridInsert_600Batches/1500")
         print(f"the same inserts from C++ (bench_archive BM_GridInsert_600Batches/1500): "
               f"{BATCHES * BATCH / cpp_s / 1e6:.3f} M inserts/s")
         print(f"  ratio Python / C++ time: {python_s / cpp_s:.3f} (target <= 1.2)")
     else:
         print("  C++ reference skipped: --bench-archive does not name bench_archive")
+    all_improve(args)
     try:
         import ribs.archives  # noqa: F401
     except ImportError:
         print("pyribs: not installed here (not a Debian package), so no side-by-side figure; "
-              "shared/facts/machine-performance.md row 4 has its earlier measurement")
+              "bench_archive's summary quotes the measurement of pyribs 0.8.3 on this machine kind")
         return python_s, cpp_s
     ribs_archive = ribs.archives.GridArchive(solution_dim=SOLUTION, dims=[32, 32], ranges=[(0, 1), (0, 1)],
                                              dtype=np.float32)
@@ -97,6 +105,32 @@ def archive_insert(args):
     print(f"pyribs {ribs.__version__} GridArchive.add (float32): {BATCHES * BATCH / ribs_s / 1e6:.3f} M inserts/s; "
           f"miqd is {ribs_s / python_s:.2f}x faster")
     return python_s, cpp_s
+
+
+def all_improve(args):
+    """Every candidate improves its cell (256 distinct cells per batch, rising fitness), so
+    each add copies 256 solutions: bench_archive's BM_GridInsert_AllImprove/1500 workload
+    (the cells are another permutation of the grid's; the work is the same)."""
+    solutions, _, _ = insert_stream()
+    order = np.random.default_rng(3).permutation(1024)
+    centres = np.stack([(order // 32 + 0.5) / 32, (order % 32 + 0.5) / 32], axis=1).astype(np.float32)
+    archive = miqd.GridArchive(cells=[32, 32], ranges=[(0, 1), (0, 1)], solution_dim=SOLUTION)
+    batches = 400
+    state = {"b": 0}
+
+    def run():
+        for _ in range(batches):
+            b = state["b"]
+            archive.add(solutions, np.full(BATCH, float(b + 1)), centres[(b % 4) * BATCH:(b % 4 + 1) * BATCH])
+            state["b"] = b + 1
+
+    run()
+    python_s = median_time(run, args.repeats) / batches
+    print(f"GridArchive.add, every candidate improving: {python_s * 1e6:.1f} us per batch from Python")
+    if args.bench_archive and os.path.exists(args.bench_archive):
+        cpp_s = cpp_seconds(args, "BM_GridInsert_AllImprove/1500")
+        print(f"  C++ (bench_archive BM_GridInsert_AllImprove/1500): {cpp_s * 1e6:.1f} us per batch; "
+              f"ratio {python_s / cpp_s:.3f}")
 
 
 def ask_tell_iteration(args):
@@ -159,10 +193,10 @@ def main():
     parser.add_argument("--bench-archive", default="build/release/benchmarks/bench_archive",
                         help="the bench_archive program of the same build (the C++ insert reference)")
     parser.add_argument("--task", default="halfcheetah-2x3")
-    parser.add_argument("--batch", type=int, default=128)
+    parser.add_argument("--batch", type=int, default=64)
     parser.add_argument("--episode-length", type=int, default=250)
     parser.add_argument("--threads", type=int, default=1)
-    parser.add_argument("--iterations", type=int, default=9, help="MAP-Elites iterations of each kind")
+    parser.add_argument("--iterations", type=int, default=7, help="MAP-Elites iterations of each kind")
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--only", choices=("archive", "iteration", "env"), help="run one part")
     args = parser.parse_args()

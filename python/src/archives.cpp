@@ -190,6 +190,44 @@ std::pair<std::vector<double>, std::vector<double>> bounds_of(py::handle ranges,
   return {std::move(lower), std::move(upper)};
 }
 
+/// CvtArchive(centroids=...): the tessellation of the given centroids (CvtTessellation's
+/// constructor from centroids), the other arguments checked against them.
+std::unique_ptr<Holder<Cvt>> from_centroids(const py::object& cells, const py::object& ranges,
+                                            const py::object& solution_dim, const py::object& descriptor_dim,
+                                            const py::object& samples, const py::object& iterations,
+                                            const py::object& seed, const py::object& centroids) {
+  if (!samples.is_none() || !iterations.is_none() || !seed.is_none()) {
+    throw py::value_error("CvtArchive: samples, iterations and seed compute centroids; with centroids given, "
+                          "leave them out");
+  }
+  const auto c = as_array<float>(centroids, "CvtArchive: centroids", {-1, -1});
+  const auto k = static_cast<std::size_t>(c.shape(0)), d = static_cast<std::size_t>(c.shape(1));
+  if (k == 0 || d == 0) throw py::value_error("CvtArchive: centroids has shape " + shape_text(c) + "; need (cells >= 1, "
+                                              "descriptor_dim >= 1)");
+  if (!cells.is_none() && to_count(cells, "CvtArchive: cells", 1) != k) {
+    throw py::value_error("CvtArchive: cells is " + std::string(py::str(cells)) + " but centroids has " +
+                          std::to_string(k) + " rows");
+  }
+  if (!descriptor_dim.is_none() && to_count(descriptor_dim, "CvtArchive: descriptor_dim", 1) != d) {
+    throw py::value_error("CvtArchive: descriptor_dim is " + std::string(py::str(descriptor_dim)) +
+                          " but centroids has " + std::to_string(d) + " columns");
+  }
+  auto [lower, upper] = bounds_of(ranges, d, "CvtArchive");
+  if (lower.empty()) {
+    lower.assign(d, 0.0);
+    upper.assign(d, 1.0);
+  }
+  const std::size_t s = to_count(solution_dim, "CvtArchive: solution_dim", 1);
+  CvtTessellation t = [&] {
+    try {
+      return CvtTessellation(std::span<const float>(c.data(), k * d), d, std::move(lower), std::move(upper));
+    } catch (const miqd::ConfigError& e) {  // "cvt archive: centroid 3 component 1 is ..."
+      throw py::value_error(std::string("CvtArchive: centroids: ") + e.what());
+    }
+  }();
+  return std::make_unique<Holder<Cvt>>(Cvt(std::move(t), s));
+}
+
 // ---------------------------------------------------------------------------------------
 // Insertion
 // ---------------------------------------------------------------------------------------
@@ -242,21 +280,27 @@ void insert(Holder<A>& h, const Rows& r, const Results& out, bool single) {
   {
     py::gil_scoped_release nogil;
     const std::size_t d = h.descriptor_dim;
-    refused = first_non_finite(r, d, single);
-    if (refused.empty()) {
+    // The C++ insert checks every value before it changes anything and throws NumericError
+    // on the first non-finite one; the message that names the argument is made only then.
+    try {
       std::lock_guard<std::mutex> guard(h.mutex);
-      A& a = h.archive;
-      // The cell of each row and the occupant it is measured against, read before the
-      // insert changes them; the tessellation is the one add() consults, so the cells agree.
-      for (std::size_t i = 0; i < r.n; ++i) {
-        const std::size_t c = a.tessellation().cell_of(std::span<const float>(r.descriptors + i * d, d));
-        out.cell[i] = static_cast<std::int64_t>(c);
-        out.improvement[i] = a.occupied(c) ? r.objectives[i] - a.fitness(c) : r.objectives[i];
-      }
+      // The insert reports each row's cell and the elite it competed with (the cell's
+      // before the call) as it goes: int64 and size_t are the same 64 bits (the cells are
+      // below 2**63), and the occupant lands where the improvement is then computed.
+      static_assert(sizeof(std::int64_t) == sizeof(std::size_t));
       std::vector<InsertStatus> status(r.n);
-      a.add(std::span<const float>(r.solutions, r.n * h.solution_dim), std::span<const double>(r.objectives, r.n),
-            std::span<const float>(r.descriptors, r.n * d), std::span<InsertStatus>(status));
-      for (std::size_t i = 0; i < r.n; ++i) out.status[i] = static_cast<std::int32_t>(status[i]);
+      h.archive.add(std::span<const float>(r.solutions, r.n * h.solution_dim),
+                    std::span<const double>(r.objectives, r.n), std::span<const float>(r.descriptors, r.n * d),
+                    std::span<InsertStatus>(status), std::span<std::size_t>(reinterpret_cast<std::size_t*>(out.cell), r.n),
+                    std::span<double>(out.improvement, r.n));
+      for (std::size_t i = 0; i < r.n; ++i) {
+        out.status[i] = static_cast<std::int32_t>(status[i]);
+        const double occupant = out.improvement[i];  // -inf for an empty cell
+        out.improvement[i] = std::isfinite(occupant) ? r.objectives[i] - occupant : r.objectives[i];
+      }
+    } catch (const miqd::NumericError&) {
+      refused = first_non_finite(r, d, single);
+      if (refused.empty()) throw;
     }
   }
   if (!refused.empty()) throw py::value_error(refused);
@@ -1036,7 +1080,6 @@ Examples
   bind_common(grid, status_enum);
 
   // --- CvtArchive ----------------------------------------------------------------------
-  const CvtParams defaults;
   py::class_<Holder<Cvt>> cvt(m, "CvtArchive", R"doc(A MAP-Elites archive over a centroidal Voronoi tessellation (CVT-MAP-Elites).
 
 Following Vassiliades, Chatzilygeroudis & Mouret (2018, IEEE TEVC): ``samples`` points are
@@ -1050,8 +1093,7 @@ clipping). The same arguments give the same centroids (within one build of the m
 The construction runs without the GIL; with the defaults (1024 cells from 50,000 samples)
 it takes about a second. The archive stores at most one elite per cell as
 ``GridArchive`` does (objective float64, descriptor and solution float32), the C++
-archive::Cvt. The tessellation cannot be given as an array of centroids: the library
-builds it only from these parameters (or reads it from a saved archive, ``from_file()``).
+archive::Cvt. ``centroids=`` gives the tessellation itself instead.
 
 Parameters
 ----------
@@ -1071,6 +1113,12 @@ iterations : int, default 30
     initial centroids.
 seed : int, default 0
     Seed of the samples, in [0, 2**64).
+centroids : array_like, shape (cells, descriptor_dim), optional
+    The centroids themselves (stored as float32; e.g. another library's CVT or a k-means
+    of one's own) instead of samples, iterations and seed, which must then be left out.
+    ``cells`` and ``descriptor_dim``, when given, must match the array's shape. Every
+    centroid must lie in the ranges (default [0, 1] in every dimension). ``samples`` then
+    reports ``cells`` and ``iterations`` 0.
 
 Raises
 ------
@@ -1078,7 +1126,14 @@ ValueError
     A bad argument (the message names it).
 )doc");
   cvt.def(py::init([](py::object cells, py::object ranges, py::object solution_dim, py::object descriptor_dim,
-                      py::object samples, py::object iterations, py::object seed) {
+                      py::object samples, py::object iterations, py::object seed, py::object centroids) {
+            if (!centroids.is_none()) return from_centroids(cells, ranges, solution_dim, descriptor_dim, samples,
+                                                            iterations, seed, centroids);
+            if (cells.is_none()) throw py::value_error("CvtArchive: give cells (or centroids)");
+            const CvtParams built;  // the library's defaults
+            if (samples.is_none()) samples = py::int_(built.num_samples);
+            if (iterations.is_none()) iterations = py::int_(built.kmeans_iterations);
+            if (seed.is_none()) seed = py::int_(built.seed);
             CvtParams p;
             p.num_cells = to_count(cells, "CvtArchive: cells", 1);
             // The lookup packs the cell index into 32 bits.
@@ -1105,9 +1160,9 @@ ValueError
             py::gil_scoped_release nogil;
             return std::make_unique<Holder<Cvt>>(Cvt(CvtTessellation(p), s));
           }),
-          py::arg("cells"), py::arg("ranges") = py::none(), py::kw_only(), py::arg("solution_dim"),
-          py::arg("descriptor_dim") = py::none(), py::arg("samples") = defaults.num_samples,
-          py::arg("iterations") = defaults.kmeans_iterations, py::arg("seed") = defaults.seed);
+          py::arg("cells") = py::none(), py::arg("ranges") = py::none(), py::kw_only(), py::arg("solution_dim"),
+          py::arg("descriptor_dim") = py::none(), py::arg("samples") = py::none(), py::arg("iterations") = py::none(),
+          py::arg("seed") = py::none(), py::arg("centroids") = py::none());
   cvt.def_property_readonly(
       "centroids",
       [](Holder<Cvt>& h) {

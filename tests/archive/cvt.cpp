@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <limits>
+#include <sstream>
 #include <utility>
 #include <vector>
 
@@ -125,6 +126,51 @@ TEST_CASE("Cvt: insertion follows eq. 4 like the grid") {
                                         InsertStatus::rejected});
   CHECK(archive.size() == 1);
   CHECK(archive.solution(archive.cell_of(std::vector<float>{0.3f}))[0] == 2.0f);
+}
+
+TEST_CASE("CvtTessellation from given centroids: their cells, a saved copy, bad ones named") {
+  // Three centroids in [0, 2] x [0, 1]; a hand-worked nearest for each query.
+  const std::vector<float> centroids{0.5f, 0.25f, 1.5f, 0.25f, 1.0f, 0.75f};
+  const CvtTessellation t(centroids, 2, {0.0, 0.0}, {2.0, 1.0});
+  CHECK(t.num_cells() == 3);
+  CHECK(std::vector<float>(t.centroids().begin(), t.centroids().end()) == centroids);
+  CHECK(t.params().kmeans_iterations == 0);
+  CHECK(t.params().num_samples == 3);
+  CHECK(!t.uses_task_box());
+  CHECK(t.cell_of(std::vector<float>{0.1f, 0.1f}) == 0);
+  CHECK(t.cell_of(std::vector<float>{1.9f, 0.0f}) == 1);
+  CHECK(t.cell_of(std::vector<float>{1.0f, 0.9f}) == 2);
+  CHECK(t.cell_of(std::vector<float>{1.0f, 0.25f}) == 0);   // equidistant from 0 and 1: the lower
+  CHECK(t.cell_of(std::vector<float>{5.0f, -3.0f}) == 1);  // outside the box: an edge cell
+
+  Cvt archive(t, 2);
+  const std::vector<float> s{1, 1, 2, 2};
+  const std::vector<double> f{1.0, 2.0};
+  const std::vector<float> d{0.4f, 0.3f, 1.1f, 0.8f};
+  archive.add(s, f, d);
+  CHECK(archive.occupied(0));
+  CHECK(archive.occupied(2));
+  CHECK(!archive.occupied(1));
+  // a saved archive keeps the given centroids (nothing recomputes them)
+  std::ostringstream os(std::ios::binary);
+  archive.write(os);
+  std::istringstream is(os.str(), std::ios::binary);
+  const Cvt back = Cvt::read(is);
+  CHECK(back.tessellation() == t);
+  CHECK(back.fitness(2) == 2.0);
+
+  using miqd::ConfigError;
+  const std::vector<double> lo{0.0, 0.0}, hi{2.0, 1.0};
+  CHECK_THROWS_WITH_AS(CvtTessellation(std::vector<float>{0.5f, 0.25f, 2.5f, 0.5f}, 2, lo, hi),
+                       doctest::Contains("centroid 1 component 0"), ConfigError);
+  CHECK_THROWS_WITH_AS(CvtTessellation(std::vector<float>{0.5f, std::numeric_limits<float>::quiet_NaN()}, 2, lo, hi),
+                       doctest::Contains("centroid 0 component 1"), ConfigError);
+  CHECK_THROWS_WITH_AS(CvtTessellation(std::vector<float>{0.5f, 0.25f, 1.0f}, 2, lo, hi),
+                       doctest::Contains("3 centroid values"), ConfigError);
+  CHECK_THROWS_AS(CvtTessellation(std::vector<float>{}, 2, lo, hi), ConfigError);
+  CHECK_THROWS_WITH_AS(CvtTessellation(centroids, 2, {}, {}), doctest::Contains("need their box"), ConfigError);
+  CHECK_THROWS_AS(CvtTessellation(centroids, 2, {0.0, 0.0}, {2.0, 0.0}), ConfigError);
+  CHECK_THROWS_AS(CvtTessellation(centroids, 0, lo, hi), ConfigError);
 }
 
 TEST_CASE("Cvt: bad parameters throw ConfigError") {

@@ -158,6 +158,43 @@ TEST_CASE("Grid: several candidates for one cell in one batch: the best wins, ti
         std::vector<std::size_t>{15, 0});
 }
 
+TEST_CASE("Grid: add with a report gives each candidate's cell and the elite before the call") {
+  Grid g = small_grid();
+  Batch a;
+  a.push(1.0f, 3.0, 0.9f, 0.9f);  // cell 15, fitness 3
+  add(g, a);
+  // Two candidates for occupied cell 15 (one beats 3, one does not), two for empty cell 0,
+  // one for empty cell 4 (d0 in [0.25, 0.5), d1 in [0, 0.25): row 1, column 0).
+  Batch b;
+  b.push(2.0f, 2.0, 0.8f, 0.8f);
+  b.push(3.0f, 5.0, 0.95f, 0.76f);
+  b.push(4.0f, -1.0, 0.1f, 0.1f);
+  b.push(5.0f, 0.5, 0.2f, 0.0f);
+  b.push(6.0f, 7.0, 0.3f, 0.1f);
+  std::vector<InsertStatus> status(5);
+  std::vector<std::size_t> cells(5, 99);
+  std::vector<double> occupant(5, 99.0);
+  const auto counts = g.add(b.solutions, b.fitness, b.descriptors, status, cells, occupant);
+  constexpr double none = -std::numeric_limits<double>::infinity();
+  CHECK(cells == std::vector<std::size_t>{15, 15, 0, 0, 4});
+  // every candidate of cell 15 is measured against the elite of before the call (3), even the
+  // one after the winner; empty cells report -infinity
+  CHECK(occupant == std::vector<double>{3.0, 3.0, none, none, none});
+  CHECK(status == std::vector<InsertStatus>{InsertStatus::rejected, InsertStatus::improved, InsertStatus::rejected,
+                                            InsertStatus::added, InsertStatus::added});
+  CHECK(counts.improved == 1);
+  CHECK(counts.added == 2);
+  CHECK(g.fitness(15) == 5.0);
+  CHECK(g.fitness(0) == 0.5);
+  // the plain add() agrees on a copy of the archive before the batch
+  Grid h = small_grid();
+  add(h, a);
+  CHECK(add(h, b) == status);
+  // report spans of another length are refused before anything changes
+  std::vector<std::size_t> short_cells(4);
+  CHECK_THROWS_AS(g.add(b.solutions, b.fitness, b.descriptors, status, short_cells, occupant), miqd::DimensionError);
+}
+
 TEST_CASE("Grid: the archive matches a sequential one-candidate-at-a-time reference") {
   // Random batches with many collisions; the reference applies eq. 4 candidate by candidate,
   // which is what the batch rule (best of the batch, ties to the first) must equal.

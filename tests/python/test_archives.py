@@ -123,6 +123,41 @@ def test_cvt_is_reproducible_for_a_seed_and_takes_its_dimension():
     assert k0.iterations == 0 and k0.centroids.shape == (8, 2)
 
 
+def test_cvt_from_given_centroids(tmp_path):
+    """Centroids of one's own: hand-worked cells, and those of a k-means archive given back."""
+    centroids = np.array([[0.5, 0.25], [1.5, 0.25], [1.0, 0.75]])
+    a = miqd.CvtArchive(ranges=[(0, 2), (0, 1)], solution_dim=2, centroids=centroids)
+    np.testing.assert_array_equal(a.centroids, centroids.astype(np.float32))
+    assert (len(a.centroids), a.samples, a.iterations) == (3, 3, 0)
+    np.testing.assert_array_equal(a.index_of(np.array([[0.1, 0.1], [1.9, 0.0], [1.0, 0.9], [5.0, -3.0]])),
+                                  [0, 1, 2, 1])
+    out = a.add(np.ones((2, 2)), [1.0, 2.0], [[0.4, 0.3], [1.1, 0.8]])
+    np.testing.assert_array_equal(out["cells"], [0, 2])
+    a.save(tmp_path / "given.bin")
+    np.testing.assert_array_equal(miqd.CvtArchive.from_file(tmp_path / "given.bin").centroids, a.centroids)
+    # an archive built from another's centroids puts every descriptor in the same cell
+    k = miqd.CvtArchive(50, [(0, 1), (-2, 2)], solution_dim=1, samples=2000, seed=4)
+    same = miqd.CvtArchive(50, [(0, 1), (-2, 2)], solution_dim=1, descriptor_dim=2, centroids=k.centroids)
+    d = np.random.default_rng(1).uniform([-0.5, -3], [1.5, 3], size=(2000, 2))
+    np.testing.assert_array_equal(same.index_of(d), k.index_of(d))
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(centroids=[[0.5, 0.5], [1.5, 0.5]]), "centroid 1 component 0 is 1.5"),
+    (dict(centroids=[[0.5, np.nan]]), "centroid 0 component 1"),
+    (dict(centroids=[[0.5, 0.5]], cells=2), "cells is 2 but centroids has 1 rows"),
+    (dict(centroids=[[0.5, 0.5]], descriptor_dim=3), "descriptor_dim is 3 but centroids has 2 columns"),
+    (dict(centroids=[[0.5, 0.5]], seed=1), "leave them out"),
+    (dict(centroids=[0.5, 0.5]), "centroids must have shape"),
+    (dict(centroids=np.zeros((0, 2))), "need \\(cells >= 1"),
+    (dict(centroids=[[0.5, 0.5]], ranges=[(0, 1)]), "ranges has 1"),
+    (dict(), "give cells"),
+])
+def test_cvt_centroids_refused_with_the_argument_named(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        miqd.CvtArchive(solution_dim=1, **kwargs)
+
+
 # --- insertion ---------------------------------------------------------------------------
 
 def test_batch_winner_status_and_improvement_hand_worked():

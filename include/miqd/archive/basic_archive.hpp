@@ -258,7 +258,31 @@ class BasicArchive {
    * @return the counts of each outcome.
    */
   InsertCounts add(std::span<const float> solutions, std::span<const double> fitness,
-                   std::span<const float> descriptors, std::span<InsertStatus> status);
+                   std::span<const float> descriptors, std::span<InsertStatus> status) {
+    return add_batch(solutions, fitness, descriptors, status, nullptr, nullptr);
+  }
+
+  /**
+   * @brief As add() above, also reporting each candidate's cell and the elite it competed
+   * with, in the same pass (what a caller needs for pyribs-style per-candidate reports,
+   * without looking every cell up again).
+   * @param solutions batch x solution_size() floats.
+   * @param fitness batch finite values.
+   * @param descriptors batch x descriptor_size() floats.
+   * @param status batch entries, overwritten.
+   * @param cells batch entries, overwritten with each candidate's cell.
+   * @param occupant batch entries, overwritten with the fitness of the elite the candidate's
+   *        cell held before this call, or -infinity where the cell was empty: a candidate
+   *        improves on its cell by fitness - occupant.
+   * @return the counts of each outcome.
+   */
+  InsertCounts add(std::span<const float> solutions, std::span<const double> fitness,
+                   std::span<const float> descriptors, std::span<InsertStatus> status,
+                   std::span<std::size_t> cells, std::span<double> occupant) {
+    detail_check("archive add: cells (batch)", cells.size(), fitness.size());
+    detail_check("archive add: occupant (batch)", occupant.size(), fitness.size());
+    return add_batch(solutions, fitness, descriptors, status, cells.data(), occupant.data());
+  }
 
   /**
    * @brief Draws `n` occupied cells uniformly, with replacement (uniform parent selection).
@@ -360,6 +384,11 @@ class BasicArchive {
  private:
   static constexpr std::uint32_t kNoWinner = std::numeric_limits<std::uint32_t>::max();
 
+  // Both add()s: with cells_out and occupant_out (both or neither), the per-candidate report.
+  InsertCounts add_batch(std::span<const float> solutions, std::span<const double> fitness,
+                         std::span<const float> descriptors, std::span<InsertStatus> status, std::size_t* cells_out,
+                         double* occupant_out);
+
   static void detail_check(const char* what, std::size_t got, std::size_t expected) {
     miqd::detail::check_size(what, got, expected);
   }
@@ -410,10 +439,9 @@ class BasicArchive {
 // ---------------------------------------------------------------------------------------
 
 template <Tessellation T>
-InsertCounts BasicArchive<T>::add(std::span<const float> solutions,
-                                  std::span<const double> fitness,
-                                  std::span<const float> descriptors,
-                                  std::span<InsertStatus> status) {
+InsertCounts BasicArchive<T>::add_batch(std::span<const float> solutions, std::span<const double> fitness,
+                                        std::span<const float> descriptors, std::span<InsertStatus> status,
+                                        std::size_t* cells_out, double* occupant_out) {
   const std::size_t batch = fitness.size();
   if (solution_size_ == 0) {
     throw Error("archive add: the archive has no solution size (one built without it is sized by the QdLoop it "
@@ -450,6 +478,10 @@ InsertCounts BasicArchive<T>::add(std::span<const float> solutions,
     status[i] = InsertStatus::rejected;
     const std::size_t c = cells_[i];
     const std::uint32_t w = winner_[c];
+    if (occupant_out != nullptr) {  // read before pass 2 stores anything: the elite before the call
+      occupant_out[i] = mask_[c] != 0 ? fitness_[c] : -std::numeric_limits<double>::infinity();
+      cells_out[i] = c;
+    }
     if (w == kNoWinner) {
       if (mask_[c] != 0 && !(fitness[i] > fitness_[c])) continue;
       winner_[c] = static_cast<std::uint32_t>(i);

@@ -59,8 +59,9 @@ struct CvtParams {
  * at the box's edge, which is the CVT form of clipping.
  *
  * The centroids are stored in archive files, so a loaded archive never recomputes them
- * (floating-point contraction may make centroids differ between builds with different
- * instruction sets; within one build, equal seeds give equal centroids).
+ * (a build that lets the compiler fuse multiply-adds may compute other centroids from the
+ * same seed; the project's own builds, native ones included, do not fuse). They can also
+ * be given instead of computed (the constructor from centroids).
  *
  * Models archive::Tessellation.
  */
@@ -130,6 +131,55 @@ class CvtTessellation {
       }
       build_soa();
     }
+  }
+
+  /**
+   * @brief A tessellation of given centroids: a k-means of one's own, another library's CVT
+   * or a hand-placed set. Nothing is sampled; params() reports num_samples = num_cells,
+   * kmeans_iterations = 0 and seed 0.
+   * @param centroids num_cells x dims floats, each centroid contiguous (num_cells >= 1).
+   * @param dims the descriptor dimension, >= 1.
+   * @param lower lower corner of the box, dims entries.
+   * @param upper upper corner, dims entries, each above lower's.
+   * @throws miqd::ConfigError when `centroids` is not a whole number of `dims`-vectors, or
+   *         holds more than 2^32 of them (the lookup packs a cell into 32 bits), when the box
+   *         is not one, or when a centroid is not finite or lies outside the box (every
+   *         centroid inside it is what sends a descriptor outside the box to an edge cell);
+   *         the message names the centroid.
+   */
+  CvtTessellation(std::span<const float> centroids, std::size_t dims, std::vector<double> lower,
+                  std::vector<double> upper) {
+    if (dims == 0) throw ConfigError("cvt archive: dims is 0");
+    if (centroids.empty() || centroids.size() % dims != 0) {
+      throw ConfigError("cvt archive: " + std::to_string(centroids.size()) + " centroid values are not a positive " +
+                        "number of " + std::to_string(dims) + "-dimensional centroids");
+    }
+    p_.dims = dims;
+    p_.num_cells = centroids.size() / dims;
+    if (p_.num_cells > (std::size_t{1} << 32)) {
+      throw ConfigError("cvt archive: " + std::to_string(p_.num_cells) + " centroids; at most 2^32");
+    }
+    p_.num_samples = p_.num_cells;
+    p_.kmeans_iterations = 0;
+    p_.seed = 0;
+    p_.lower = std::move(lower);
+    p_.upper = std::move(upper);
+    if (p_.lower.empty() || p_.upper.empty()) {
+      throw ConfigError("cvt archive: given centroids need their box (lower and upper)");
+    }
+    validate();
+    for (std::size_t c = 0; c < p_.num_cells; ++c) {
+      for (std::size_t k = 0; k < dims; ++k) {
+        const float x = centroids[c * dims + k];
+        if (!std::isfinite(x) || x < p_.lower[k] || x > p_.upper[k]) {
+          throw ConfigError("cvt archive: centroid " + std::to_string(c) + " component " + std::to_string(k) + " is " +
+                            std::to_string(x) + ", outside [" + std::to_string(p_.lower[k]) + ", " +
+                            std::to_string(p_.upper[k]) + "]");
+        }
+      }
+    }
+    centroids_.assign(centroids.begin(), centroids.end());
+    build_soa();
   }
 
   /// Number of cells.
