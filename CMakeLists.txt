@@ -13,6 +13,7 @@ option(MIQD_FUZZ             "Build the libFuzzer targets tests/fuzz (clang only
 option(MIQD_SANITIZE_THREAD  "Build our own targets with ThreadSanitizer" OFF)
 option(MIQD_BUILD_PYTHON     "Build the Python package miqd (pybind11; needs the examples)" OFF)
 option(MIQD_WITH_MPI         "Provide the miqd::mpi target (parallel::MpiEvaluator, Open MPI)" OFF)
+option(MIQD_WITH_RENDER      "Provide the miqd::render target (MuJoCo's renderer without a display) when its headers are found" ON)
 
 include(GNUInstallDirs)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -37,6 +38,26 @@ if(MIQD_WITH_MUJOCO)
   target_link_libraries(miqd_mujoco INTERFACE miqd mujoco::mujoco)
   target_compile_definitions(miqd_mujoco INTERFACE MIQD_HAS_MUJOCO=1)
   list(APPEND miqd_export_targets miqd_mujoco)
+endif()
+
+# Rendering (include/miqd/render/*) needs MuJoCo and, to build, the EGL and OSMesa headers
+# (Debian's libegl-dev, libosmesa6-dev); their libraries are opened at run time (dlopen), so
+# nothing GL is linked and a program that never renders never loads it.
+set(MIQD_HAS_RENDER OFF)
+if(MIQD_WITH_RENDER AND MIQD_WITH_MUJOCO)
+  find_path(MIQD_EGL_INCLUDE_DIR EGL/egl.h)
+  find_path(MIQD_OSMESA_INCLUDE_DIR GL/osmesa.h)
+  if(MIQD_EGL_INCLUDE_DIR AND MIQD_OSMESA_INCLUDE_DIR)
+    add_library(miqd_render INTERFACE)
+    add_library(miqd::render ALIAS miqd_render)
+    set_target_properties(miqd_render PROPERTIES EXPORT_NAME render)
+    target_link_libraries(miqd_render INTERFACE miqd_mujoco ${CMAKE_DL_LIBS})
+    target_compile_definitions(miqd_render INTERFACE MIQD_HAS_RENDER=1)
+    list(APPEND miqd_export_targets miqd_render)
+    set(MIQD_HAS_RENDER ON)
+  else()
+    message(STATUS "miqd: no EGL/egl.h or GL/osmesa.h (libegl-dev, libosmesa6-dev): no miqd::render")
+  endif()
 endif()
 
 # MPI is only needed by include/miqd/parallel/mpi_evaluator.hpp; it lives behind its own target.

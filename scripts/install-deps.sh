@@ -22,6 +22,11 @@ packages=(
   pybind11-dev       # the Python package's bindings
   python3-pytest     # the Python package's tests (tests/python)
   python3-pandas     # Run.dataframe() and its test (optional for users)
+  libegl-dev         # miqd::render: EGL's headers (the library is opened at run time)
+  libosmesa6-dev     # miqd::render: OSMesa's headers and library (rendering without any device)
+  libegl-mesa0       # miqd::render: Mesa's EGL, which renders in software where there is no GPU
+  libgl1-mesa-dri    # miqd::render: Mesa's drivers (llvmpipe) behind it
+  ffmpeg             # miqd-run evaluate --video: encoding; ffprobe in the video tests
   clang              # fuzz targets (libFuzzer) and the ThreadSanitizer build
   libclang-rt-14-dev # clang's sanitizer and libFuzzer runtimes (-fsanitize=fuzzer,address)
 )

@@ -17,7 +17,8 @@ list(SORT miqd_test_families)
 foreach(family IN LISTS miqd_test_families)
   if(NOT IS_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/${family}
      OR family STREQUAL "support" OR family STREQUAL "consumer" OR family STREQUAL "conformance"
-     OR family STREQUAL "fuzz" OR family STREQUAL "mpi" OR family STREQUAL "compile_fail")
+     OR family STREQUAL "fuzz" OR family STREQUAL "mpi" OR family STREQUAL "compile_fail"
+     OR family STREQUAL "render")
     continue()
   endif()
   file(GLOB_RECURSE sources RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} CONFIGURE_DEPENDS
@@ -55,6 +56,19 @@ foreach(family IN LISTS miqd_test_families)
   endif()
   add_test(NAME ${family} COMMAND test_${family} ${miqd_test_args})
 endforeach()
+
+# The renderer (miqd::render) against MuJoCo's own rendering through Mesa, and its videos
+# read back with ffprobe. Not in the sanitizer builds: Mesa's software rasteriser is not
+# instrumented, and its own allocations would read as leaks.
+if(MIQD_HAS_RENDER AND NOT MIQD_SANITIZE AND NOT MIQD_SANITIZE_THREAD)
+  file(GLOB miqd_render_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/render/*.cpp)
+  add_executable(test_render ${miqd_render_sources})
+  target_link_libraries(test_render PRIVATE miqd_test_main miqd::render)
+  add_test(NAME render COMMAND test_render ${miqd_test_args})
+  # The same with OSMesa, the backend of machines without EGL (a process renders with one).
+  add_test(NAME render_osmesa COMMAND test_render ${miqd_test_args})
+  set_tests_properties(render_osmesa PROPERTIES ENVIRONMENT "MIQD_GL=osmesa")
+endif()
 
 # The network tests again, built for this machine's full instruction set (MIQD_NATIVE, as
 # the examples and benchmarks are): where that is AVX-512, the batch passes go through the
@@ -103,6 +117,9 @@ if(NOT MIQD_SANITIZE AND NOT MIQD_SANITIZE_THREAD)
     if(NOT MIQD_WITH_MPI AND header MATCHES "^miqd/parallel/mpi_")
       continue()
     endif()
+    if(NOT MIQD_HAS_RENDER AND header MATCHES "^miqd/render/")
+      continue()
+    endif()
     string(MAKE_C_IDENTIFIER ${header} id)
     set(source ${CMAKE_CURRENT_BINARY_DIR}/headers_alone/${id}.cpp)
     file(CONFIGURE OUTPUT ${source} CONTENT "#include <${header}>\n#include <${header}>\n")
@@ -115,6 +132,9 @@ if(NOT MIQD_SANITIZE AND NOT MIQD_SANITIZE_THREAD)
   endif()
   if(MIQD_WITH_MPI)
     target_link_libraries(miqd_headers_alone PRIVATE miqd::mpi)
+  endif()
+  if(MIQD_HAS_RENDER)
+    target_link_libraries(miqd_headers_alone PRIVATE miqd::render)
   endif()
   add_test(NAME headers_alone
     COMMAND ${CMAKE_COMMAND} --build ${PROJECT_BINARY_DIR} --target miqd_headers_alone)
@@ -191,7 +211,12 @@ if(MIQD_BUILD_EXAMPLES)
   endforeach()
   # The command line (examples/run/cli.hpp): --help, --version, the nearest flag, --list;
   # --resume from the folder's config.json, the default folder; miqd-run evaluate.
-  foreach(group help resume evaluate)
+  set(miqd_run_cli_groups help resume evaluate)
+  # evaluate --video (examples/run/video.hpp), where miqd-run has the renderer.
+  if(MIQD_HAS_RENDER AND MIQD_WITH_MUJOCO)
+    list(APPEND miqd_run_cli_groups video)
+  endif()
+  foreach(group IN LISTS miqd_run_cli_groups)
     add_test(NAME miqd_run_cli_${group}
       COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/consumer/miqd_run_cli.sh ${group}
         $<TARGET_FILE:miqd-run> ${CMAKE_CURRENT_BINARY_DIR}/miqd_run_cli_${group})

@@ -40,6 +40,10 @@ struct EvaluateRequest {
   std::optional<std::size_t> cell;             ///< the cell to replay; none: the best elite
   std::optional<std::size_t> episode_length;   ///< none: the run's
   std::optional<std::uint64_t> seed;           ///< none: the stream the run evaluated the elite with
+  std::string video;                           ///< a video of the replay (.mp4, or .gif); empty: none
+  std::size_t width = 480, height = 480;       ///< the video's frame size
+  std::size_t every = 1;                       ///< steps per frame
+  double fps = 0.0;                            ///< frames per second; 0: real time, 1 / (dt * every)
 };
 
 /// What the command line asks for.
@@ -326,7 +330,11 @@ inline CommandLine parse_command_line(int argc, char** argv, const std::vector<s
       "With the run's episode length and no --seed the return equals the archive's fitness: the\n"
       "episode's reset noise is drawn from the very stream the run evaluated the elite with\n"
       "(iteration i, offspring j: miqd::Rng(seed, 2i+1).split(j); the checkpoint records i, j is\n"
-      "found by trying them).");
+      "found by trying them).\n"
+      "--video FILE (or --gif FILE) films that same episode as it runs, on MaMuJoCo tasks: the\n"
+      "reset state and every --every-th state after it, rendered by MuJoCo without a display (EGL,\n"
+      "else OSMesa; MIQD_GL=egl|osmesa chooses), encoded by ffmpeg, with the cell, the archive's\n"
+      "fitness and descriptor and the running step, return and descriptor in a corner.");
   evaluate->allow_extras();
   std::string ev_cell, ev_length, ev_seed;
   evaluate->add_option("--out", ev.out, "the run folder [required]")->type_name("DIR");
@@ -341,6 +349,17 @@ inline CommandLine parse_command_line(int argc, char** argv, const std::vector<s
                        "reset the episode from miqd::Rng(S) instead of the run's stream (the\n"
                        "return then differs by the reset noise) [default: the run's stream]")
       ->type_name("S");
+  std::string ev_gif, ev_size, ev_every, ev_fps;
+  CLI::Option* video_option =
+      evaluate->add_option("--video", ev.video,
+                           "also film the replayed episode into FILE (.mp4: H.264; .gif: an animated GIF),\n"
+                           "every frame rendered from the state the return is computed from (MaMuJoCo\n"
+                           "tasks; needs ffmpeg)")
+          ->type_name("FILE");
+  evaluate->add_option("--gif", ev_gif, "as --video, into a GIF")->type_name("FILE")->excludes(video_option);
+  evaluate->add_option("--size", ev_size, "the video's frame size [default: 480x480]")->type_name("WxH");
+  evaluate->add_option("--every", ev_every, "render every N-th step [default: 1]")->type_name("N");
+  evaluate->add_option("--fps", ev_fps, "frames per second [default: real time, 1 / (dt x N)]")->type_name("F");
 
   auto help_asked = [&] {
     for (int i = 1; i < argc; ++i)
@@ -373,13 +392,36 @@ inline CommandLine parse_command_line(int argc, char** argv, const std::vector<s
       const auto training = detail::flag_names(app);
       if (std::find(training.begin(), training.end(), name) != training.end())
         throw UsageError("evaluate: " + name + " is a training flag; evaluate takes --out, --cell, --best, "
-                         "--episode-length and --seed (see miqd-run evaluate --help)");
+                         "--episode-length, --seed and the video's --video, --gif, --size, --every and --fps "
+                         "(see miqd-run evaluate --help)");
       detail::refuse_extras(extras, detail::flag_names(*evaluate), {});
     }
     if (ev.out.empty()) throw UsageError("evaluate: --out DIR is required (the run folder to read)");
     if (!ev_cell.empty()) ev.cell = parse_count("evaluate: --cell", ev_cell, 0);
     if (!ev_length.empty()) ev.episode_length = parse_count("evaluate: --episode-length", ev_length, 1);
     if (!ev_seed.empty()) ev.seed = parse_count("evaluate: --seed", ev_seed, 0);
+    if (!ev_gif.empty()) {
+      ev.video = ev_gif;
+      if (!ev.video.ends_with(".gif")) ev.video += ".gif";
+    }
+    const bool filming = !ev.video.empty();
+    if (!filming && (!ev_size.empty() || !ev_every.empty() || !ev_fps.empty()))
+      throw UsageError("evaluate: --size, --every and --fps set up a video; give --video FILE (or --gif FILE) too");
+    if (!ev_size.empty()) {
+      const auto x = ev_size.find('x');
+      if (x == std::string::npos) throw UsageError("evaluate: --size must be WxH, e.g. 480x480, got '" + ev_size + "'");
+      ev.width = parse_count("evaluate: --size (width)", ev_size.substr(0, x), 16, 4096);
+      ev.height = parse_count("evaluate: --size (height)", ev_size.substr(x + 1), 16, 4096);
+      if (!ev.video.ends_with(".gif") && (ev.width % 2 != 0 || ev.height % 2 != 0))
+        throw UsageError("evaluate: --size " + ev_size + ": an MP4 needs an even width and height");
+    }
+    if (!ev_every.empty()) ev.every = parse_count("evaluate: --every", ev_every, 1);
+    if (!ev_fps.empty()) {
+      char* end = nullptr;
+      ev.fps = std::strtod(ev_fps.c_str(), &end);
+      if (end == ev_fps.c_str() || *end != '\0' || !(ev.fps > 0.0 && ev.fps <= 1000.0))
+        throw UsageError("evaluate: --fps must be a number in (0, 1000], got '" + ev_fps + "'");
+    }
     cl.command = CommandLine::Command::evaluate;
     return cl;
   }

@@ -199,11 +199,11 @@ inline std::string exact(float v) {
 }
 
 /**
- * Replays `e` in `env` with `stream` for `episode_length` steps, its transitions recorded.
- * Throws when the episode is invalid.
+ * Replays `e` in `env` (a task, or a wrapper of one such as render::Filmed) with `stream` for
+ * `episode_length` steps, its transitions recorded. Throws when the episode is invalid.
  */
 template <class Env>
-miqd::env::EpisodeResult replay_episode(Env env, const Elite& e, ReplayStream stream, std::size_t episode_length) {
+miqd::env::EpisodeResult replay_in(Env& env, const Elite& e, ReplayStream& stream, std::size_t episode_length) {
   miqd::nn::TeamPolicy<float> team(*e.layout, std::span<const float>(e.solution));
   miqd::env::RolloutOptions options = e.rollout;
   options.episode_length = episode_length;
@@ -211,6 +211,12 @@ miqd::env::EpisodeResult replay_episode(Env env, const Elite& e, ReplayStream st
   auto r = miqd::env::evaluate(team, env, stream.rng, options);
   if (!r.valid) throw std::runtime_error("evaluate: the replayed episode is invalid: " + r.problem);
   return r;
+}
+
+/// replay_in() on a copy of `env` and `stream`.
+template <class Env>
+miqd::env::EpisodeResult replay_episode(Env env, const Elite& e, ReplayStream stream, std::size_t episode_length) {
+  return replay_in(env, e, stream, episode_length);
 }
 
 /**

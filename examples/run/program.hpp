@@ -33,6 +33,7 @@
 #include "run/cli.hpp"
 #include "run/config.hpp"
 #include "run/evaluate.hpp"
+#include "run/video.hpp"
 #include "run/memory.hpp"
 #include "run/folder.hpp"
 #include "run/output.hpp"
@@ -433,8 +434,21 @@ inline Replayed replay(const run::EvaluateRequest& request) {
                                    : run::find_run_stream(env, replayed.elite);
     const std::size_t length = request.episode_length.value_or(cfg.episode_length);
     Env replay_env = length == cfg.episode_length ? env : run::make_env(std::type_identity<Env>{}, cfg.task, length);
-    replayed.episode = run::replay_episode(std::move(replay_env), replayed.elite, replayed.stream, length);
-    return 0;
+    if (request.video.empty()) {
+      replayed.episode = run::replay_episode(std::move(replay_env), replayed.elite, replayed.stream, length);
+      return 0;
+    }
+#ifdef MIQD_HAS_RENDER
+    if constexpr (std::is_same_v<Env, miqd::env::mujoco::MaMuJoCo>) {
+      g_doing = "filming the elite";
+      replayed.episode = run::film_episode(std::move(replay_env), replayed.elite, replayed.stream, length, request);
+      return 0;
+    }
+    throw UsageError("evaluate: --video films MaMuJoCo tasks; the run's task " + cfg.task + " has no picture");
+#else
+    throw UsageError("evaluate: --video: this miqd-run was built without the renderer (miqd::render needs Debian's "
+                     "libegl-dev and libosmesa6-dev when it is configured)");
+#endif
   });
   return replayed;
 }

@@ -7,6 +7,9 @@
 #             contradicting flag is named; a run without --out gets a new timestamped folder
 #   evaluate  evaluate --best replays the fittest elite and gives back its fitness exactly;
 #             its errors name what is wrong
+#   video     evaluate --video films the replay of a MaMuJoCo elite: its return is still the
+#             archive's fitness, the MP4 and the GIF hold one frame per --every steps at the
+#             size and rate asked (ffprobe); the video flags' errors
 # usage: miqd_run_cli.sh GROUP MIQD_RUN WORK_DIR
 set -uo pipefail
 group=$1 work=$3
@@ -198,6 +201,36 @@ sys.exit(abs(sum(float(r[1]) for r in rows) - float(sys.argv[2])) > 1e-5)' "$wor
   expect "--cell and --best" 2 "--best" -- evaluate --out "$work/e" --cell 1 --best
   expect "evaluate without --out" 2 "--out DIR is required" -- evaluate
   expect "training flag" 2 "--task is a training flag" -- evaluate --out "$work/e" --task coop-point
+  ;;
+
+video)
+  command -v ffprobe >/dev/null || { echo "video: ffprobe is not installed: skipped"; exit 0; }
+  cheetah=(--task halfcheetah-2x3 --algo map-elites --seed 2 --batch 4 --init-teams 8 --episode-length 30
+           --archive grid:4x4 --threads 1 --iterations 1)
+  "$run" "${cheetah[@]}" --out "$work/v" >/dev/null 2>&1 || fail "run failed"
+  "$run" evaluate --out "$work/v" --best --video "$work/best.mp4" --size 96x64 --every 2 \
+    >"$work/best.csv" 2>"$work/video.err" || fail "evaluate --video: $(cat "$work/video.err")"
+  grep -q "wrote $work/best.mp4: 16 frames of 96x64 at 10 fps" "$work/video.err" || fail "no report: $(cat "$work/video.err")"
+  tail -2 "$work/best.csv" >"$work/summary.csv"
+  got=$(last_value "$work/summary.csv" return)
+  stored=$(last_value "$work/summary.csv" archive_fitness)
+  [[ $got == "$stored" ]] || fail "with the video, the return $got is not the archive's fitness $stored"
+  probe() {
+    ffprobe -v error -count_frames -select_streams v:0 \
+      -show_entries stream=codec_name,width,height,r_frame_rate,nb_read_frames -of csv=p=0 "$1"
+  }
+  # the reset state and every second step of 30: 16 frames at 1 / (0.05 s x 2) = 10 fps
+  [[ $(probe "$work/best.mp4") == "h264,96,64,10/1,16" ]] || fail "the MP4: $(probe "$work/best.mp4")"
+  "$run" evaluate --out "$work/v" --best --gif "$work/best" --size 64x48 --fps 5 >/dev/null 2>&1 || fail "--gif failed"
+  [[ $(probe "$work/best.gif") == "gif,64,48,5/1,31" ]] || fail "the GIF: $(probe "$work/best.gif")"
+  ls "$work"/*.part.* >/dev/null 2>&1 && fail "a temporary video file was left behind"
+  expect "size without video" 2 "give --video FILE" -- evaluate --out "$work/v" --size 96x64
+  expect "odd size" 2 "an MP4 needs an even width and height" -- evaluate --out "$work/v" --video "$work/x.mp4" --size 95x64
+  expect "bad size" 2 "--size must be WxH" -- evaluate --out "$work/v" --video "$work/x.mp4" --size 96
+  expect "bad fps" 2 "--fps must be a number" -- evaluate --out "$work/v" --video "$work/x.mp4" --fps 0
+  "$run" "${common[@]}" --iterations 1 --out "$work/c" >/dev/null 2>&1 || fail "coop-point run failed"
+  expect "no picture" 2 "films MaMuJoCo tasks" -- evaluate --out "$work/c" --video "$work/c.mp4"
+  [[ -e $work/x.mp4 || -e $work/c.mp4 ]] && fail "a refused video left a file"
   ;;
 
 *) echo "unknown group '$group'" >&2; exit 2 ;;
