@@ -44,16 +44,18 @@ struct EvaluateRequest {
   std::size_t width = 480, height = 480;       ///< the video's frame size
   std::size_t every = 1;                       ///< steps per frame
   double fps = 0.0;                            ///< frames per second; 0: real time, 1 / (dt * every)
+  std::size_t cells = 9;                       ///< gallery: how many elites
 };
 
 /// What the command line asks for.
 struct CommandLine {
-  enum class Command { train, evaluate, list, done };  ///< done: help or version was printed
+  enum class Command { train, evaluate, gallery, list, done };  ///< done: help or version was printed
   Command command = Command::train;
   Config config;              ///< train: the run, as resolved
   bool out_given = false;     ///< train: --out (or the config file's "out") was given
   bool force = false;         ///< train: --force
   EvaluateRequest evaluate;   ///< evaluate: its flags
+  EvaluateRequest gallery;    ///< gallery: its flags (out, cells and the video's)
 };
 
 /// Levenshtein distance between two strings (insertions, deletions, substitutions).
@@ -152,6 +154,48 @@ inline bool holds_only_start_files(const std::string& out) {
   }
   return !ec;
 }
+
+/// The video flags of `evaluate` and `gallery` as given (parsed by parse_video_flags).
+struct VideoFlags {
+  std::string gif, size, every, fps;
+};
+
+/// Adds --video, --gif, --size, --every and --fps to `cmd`, --video into request.video.
+inline void add_video_flags(CLI::App& cmd, VideoFlags& flags, EvaluateRequest& request, const std::string& video_help,
+                            const std::string& default_size) {
+  CLI::Option* video = cmd.add_option("--video", request.video, video_help)->type_name("FILE");
+  cmd.add_option("--gif", flags.gif, "as --video, into a GIF")->type_name("FILE")->excludes(video);
+  cmd.add_option("--size", flags.size, "the video's frame size [default: " + default_size + "]")->type_name("WxH");
+  cmd.add_option("--every", flags.every, "render every N-th step [default: 1]")->type_name("N");
+  cmd.add_option("--fps", flags.fps, "frames per second [default: real time, 1 / (dt x N)]")->type_name("F");
+}
+
+/// Checks the video flags of `command` and puts them into `request`.
+inline void parse_video_flags(const std::string& command, const VideoFlags& flags, EvaluateRequest& request) {
+  if (!flags.gif.empty()) {
+    request.video = flags.gif;
+    if (!request.video.ends_with(".gif")) request.video += ".gif";
+  }
+  if (request.video.empty() && (!flags.size.empty() || !flags.every.empty() || !flags.fps.empty()))
+    throw UsageError(command + ": --size, --every and --fps set up a video; give --video FILE (or --gif FILE) too");
+  if (!flags.size.empty()) {
+    const auto x = flags.size.find('x');
+    if (x == std::string::npos)
+      throw UsageError(command + ": --size must be WxH, e.g. 480x480, got '" + flags.size + "'");
+    request.width = parse_count(command + ": --size (width)", flags.size.substr(0, x), 16, 4096);
+    request.height = parse_count(command + ": --size (height)", flags.size.substr(x + 1), 16, 4096);
+  }
+  if (!request.video.empty() && !request.video.ends_with(".gif") && (request.width % 2 != 0 || request.height % 2 != 0))
+    throw UsageError(command + ": --size " + flags.size + ": an MP4 needs an even width and height");
+  if (!flags.every.empty()) request.every = parse_count(command + ": --every", flags.every, 1);
+  if (!flags.fps.empty()) {
+    char* end = nullptr;
+    request.fps = std::strtod(flags.fps.c_str(), &end);
+    if (end == flags.fps.c_str() || *end != '\0' || !(request.fps > 0.0 && request.fps <= 1000.0))
+      throw UsageError(command + ": --fps must be a number in (0, 1000], got '" + flags.fps + "'");
+  }
+}
+
 }  // namespace detail
 
 /// Why --resume refuses `out`, which has no config.json: what the folder holds instead.
@@ -315,7 +359,8 @@ inline CommandLine parse_command_line(int argc, char** argv, const std::vector<s
              "and the program prints the command that resumes, then exits 130 (SIGINT), 143\n"
              "(SIGTERM) or 138 (SIGUSR1, which mpirun forwards to miqd-run-mpi's ranks); a second\n"
              "signal exits at once, leaving the last checkpoint.\n"
-             "`miqd-run evaluate --help`: replay one elite of a run folder as CSV.");
+             "`miqd-run evaluate --help`: replay one elite of a run folder as CSV (--video: filmed).\n"
+             "`miqd-run gallery --help`: film elites spread over the descriptor space side by side.");
 
   EvaluateRequest& ev = cl.evaluate;
   CLI::App* evaluate = app.add_subcommand(
@@ -349,17 +394,29 @@ inline CommandLine parse_command_line(int argc, char** argv, const std::vector<s
                        "reset the episode from miqd::Rng(S) instead of the run's stream (the\n"
                        "return then differs by the reset noise) [default: the run's stream]")
       ->type_name("S");
-  std::string ev_gif, ev_size, ev_every, ev_fps;
-  CLI::Option* video_option =
-      evaluate->add_option("--video", ev.video,
-                           "also film the replayed episode into FILE (.mp4: H.264; .gif: an animated GIF),\n"
-                           "every frame rendered from the state the return is computed from (MaMuJoCo\n"
-                           "tasks; needs ffmpeg)")
-          ->type_name("FILE");
-  evaluate->add_option("--gif", ev_gif, "as --video, into a GIF")->type_name("FILE")->excludes(video_option);
-  evaluate->add_option("--size", ev_size, "the video's frame size [default: 480x480]")->type_name("WxH");
-  evaluate->add_option("--every", ev_every, "render every N-th step [default: 1]")->type_name("N");
-  evaluate->add_option("--fps", ev_fps, "frames per second [default: real time, 1 / (dt x N)]")->type_name("F");
+  detail::VideoFlags ev_video_flags;
+  detail::add_video_flags(*evaluate, ev_video_flags, ev,
+                          "also film the replayed episode into FILE (.mp4: H.264; .gif: an animated GIF),\n"
+                          "every frame rendered from the state the return is computed from (MaMuJoCo\n"
+                          "tasks; needs ffmpeg)",
+                          "480x480");
+
+  CLI::App* gallery = app.add_subcommand(
+      "gallery", "film elites spread over the descriptor space side by side in one video (gallery --help)");
+  gallery->footer(
+      "Picks --cells elites of the run folder's archive spread over the descriptor space: the\n"
+      "fittest first, then each time the elite farthest from those picked (the smallest distance\n"
+      "to a picked one, in the descriptor box scaled to [0, 1] per dimension, is the largest;\n"
+      "ties to the lower cell), replays each as evaluate does (its return is its archive\n"
+      "fitness) and films them into one tiled video, each tile labelled with its cell, fitness\n"
+      "and descriptor. Tiles are laid out row by row in the order picked.");
+  EvaluateRequest& ga = cl.gallery;
+  ga.width = ga.height = 240;
+  std::string ga_cells;
+  gallery->add_option("--out", ga.out, "the run folder [required]")->type_name("DIR");
+  gallery->add_option("--cells", ga_cells, "how many elites [default: 9]")->type_name("K");
+  detail::VideoFlags ga_video_flags;
+  detail::add_video_flags(*gallery, ga_video_flags, ga, "the video (.mp4, or .gif) [required]", "240x240 per tile");
 
   auto help_asked = [&] {
     for (int i = 1; i < argc; ++i)
@@ -400,32 +457,19 @@ inline CommandLine parse_command_line(int argc, char** argv, const std::vector<s
     if (!ev_cell.empty()) ev.cell = parse_count("evaluate: --cell", ev_cell, 0);
     if (!ev_length.empty()) ev.episode_length = parse_count("evaluate: --episode-length", ev_length, 1);
     if (!ev_seed.empty()) ev.seed = parse_count("evaluate: --seed", ev_seed, 0);
-    if (!ev_gif.empty()) {
-      ev.video = ev_gif;
-      if (!ev.video.ends_with(".gif")) ev.video += ".gif";
-    }
-    const bool filming = !ev.video.empty();
-    if (!filming && (!ev_size.empty() || !ev_every.empty() || !ev_fps.empty()))
-      throw UsageError("evaluate: --size, --every and --fps set up a video; give --video FILE (or --gif FILE) too");
-    if (!ev_size.empty()) {
-      const auto x = ev_size.find('x');
-      if (x == std::string::npos) throw UsageError("evaluate: --size must be WxH, e.g. 480x480, got '" + ev_size + "'");
-      ev.width = parse_count("evaluate: --size (width)", ev_size.substr(0, x), 16, 4096);
-      ev.height = parse_count("evaluate: --size (height)", ev_size.substr(x + 1), 16, 4096);
-      if (!ev.video.ends_with(".gif") && (ev.width % 2 != 0 || ev.height % 2 != 0))
-        throw UsageError("evaluate: --size " + ev_size + ": an MP4 needs an even width and height");
-    }
-    if (!ev_every.empty()) ev.every = parse_count("evaluate: --every", ev_every, 1);
-    if (!ev_fps.empty()) {
-      char* end = nullptr;
-      ev.fps = std::strtod(ev_fps.c_str(), &end);
-      if (end == ev_fps.c_str() || *end != '\0' || !(ev.fps > 0.0 && ev.fps <= 1000.0))
-        throw UsageError("evaluate: --fps must be a number in (0, 1000], got '" + ev_fps + "'");
-    }
+    detail::parse_video_flags("evaluate", ev_video_flags, ev);
     cl.command = CommandLine::Command::evaluate;
     return cl;
   }
-  detail::refuse_extras(app.remaining(), detail::flag_names(app), {"evaluate"});
+  if (gallery->parsed()) {
+    if (ga.out.empty()) throw UsageError("gallery: --out DIR is required (the run folder to read)");
+    if (!ga_cells.empty()) ga.cells = parse_count("gallery: --cells", ga_cells, 1, 64);
+    detail::parse_video_flags("gallery", ga_video_flags, ga);
+    if (ga.video.empty()) throw UsageError("gallery: --video FILE (or --gif FILE) is required");
+    cl.command = CommandLine::Command::gallery;
+    return cl;
+  }
+  detail::refuse_extras(app.remaining(), detail::flag_names(app), {"evaluate", "gallery"});
   if (list) {
     cl.command = CommandLine::Command::list;
     return cl;

@@ -5,6 +5,7 @@
 // tries that iteration's streams until one gives back the archive's fitness exactly.
 #pragma once
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
@@ -121,6 +122,48 @@ std::size_t pick_cell(const Archive& archive, std::optional<std::size_t> cell) {
     if (archive.fitness(c) > archive.fitness(best) || (archive.fitness(c) == archive.fitness(best) && c < best))
       best = c;
   return best;
+}
+
+/**
+ * `k` cells of `archive` spread over its descriptor space (`gallery`): the fittest elite's
+ * first (ties to the lower cell), then each time the elite whose smallest distance to those
+ * picked is the largest (ties to the lower cell), distances taken in the box [lower, upper]
+ * scaled to [0, 1] per dimension (farthest-point sampling). Fewer when the archive holds
+ * fewer elites; refuses an empty archive.
+ */
+template <class Archive>
+std::vector<std::size_t> spread_cells(const Archive& archive, std::size_t k, const std::vector<double>& lower,
+                                      const std::vector<double>& upper) {
+  std::vector<std::size_t> cells(archive.occupied_cells().begin(), archive.occupied_cells().end());
+  if (cells.empty()) throw UsageError("gallery: the archive holds no elite yet");
+  std::sort(cells.begin(), cells.end());
+  const std::size_t dims = archive.descriptor_size();
+  auto scaled = [&](std::size_t c) {
+    std::vector<double> x(dims);
+    const auto d = archive.descriptor(c);
+    for (std::size_t j = 0; j < dims; ++j) {
+      const double span = j < upper.size() && j < lower.size() ? upper[j] - lower[j] : 1.0;
+      x[j] = (static_cast<double>(d[j]) - (j < lower.size() ? lower[j] : 0.0)) / (span > 0.0 ? span : 1.0);
+    }
+    return x;
+  };
+  std::vector<std::vector<double>> points;
+  for (const std::size_t c : cells) points.push_back(scaled(c));
+  std::vector<std::size_t> picked = {pick_cell(archive, std::nullopt)};
+  std::vector<double> nearest(cells.size(), std::numeric_limits<double>::infinity());
+  while (picked.size() < std::min(k, cells.size())) {
+    const auto last = static_cast<std::size_t>(std::lower_bound(cells.begin(), cells.end(), picked.back()) - cells.begin());
+    std::size_t best = cells.size();
+    for (std::size_t i = 0; i < cells.size(); ++i) {
+      double d2 = 0.0;
+      for (std::size_t j = 0; j < dims; ++j) d2 += (points[i][j] - points[last][j]) * (points[i][j] - points[last][j]);
+      nearest[i] = std::min(nearest[i], d2);
+      if (std::find(picked.begin(), picked.end(), cells[i]) != picked.end()) continue;
+      if (best == cells.size() || nearest[i] > nearest[best]) best = i;
+    }
+    picked.push_back(cells[best]);
+  }
+  return picked;
 }
 
 /// Copies the elite in `cell` of `algo`'s archive out, with the run's evaluation settings.

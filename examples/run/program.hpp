@@ -23,6 +23,7 @@
 #include <type_traits>
 #include <vector>
 
+#include <miqd/env/task_facts.hpp>
 #include <miqd/io/byte_stream.hpp>
 #include <miqd/io/checkpoint.hpp>
 
@@ -408,9 +409,10 @@ struct Replayed {
 
 /// Replays the elite `request` names in the run folder `request.out` (`miqd-run evaluate`,
 /// and Run.evaluate() in Python).
-inline Replayed replay(const run::EvaluateRequest& request) {
-  const fs::path out = request.out;
-  const std::string where = "evaluate: --out '" + out.string() + "'";
+/// The config of the run folder `out`, which `command` ("evaluate", "gallery") reads: refuses
+/// a folder that is not a run folder or holds no checkpoint yet.
+inline Config read_run_folder(const fs::path& out, const std::string& command) {
+  const std::string where = command + ": --out '" + out.string() + "'";
   std::error_code ec;
   if (!fs::is_directory(out, ec)) throw UsageError(where + ": no such folder");
   if (!run::exists_at(out / "config.json")) throw UsageError(where + " holds no config.json (not a run folder)");
@@ -418,7 +420,13 @@ inline Replayed replay(const run::EvaluateRequest& request) {
     throw UsageError(where + " holds no checkpoint yet (checkpoint.bin is written once the random teams are evaluated)");
   Config cfg;
   run::load_file(cfg, (out / "config.json").string());
-  cfg.threads = 1;  // the replay itself is one episode at a time
+  cfg.threads = 1;  // a replay is one episode at a time
+  return cfg;
+}
+
+inline Replayed replay(const run::EvaluateRequest& request) {
+  const fs::path out = request.out;
+  Config cfg = read_run_folder(out, "evaluate");
   g_doing = "building the task of the run";
   Replayed replayed;
   run::with_task(cfg.task, cfg.episode_length, [&](auto env, const std::vector<std::string>&) {
@@ -464,6 +472,38 @@ int evaluate(const run::EvaluateRequest& request) {
   return 0;
 }
 
+/// `miqd-run gallery`: request.cells elites of the run folder request.out spread over the
+/// descriptor space, filmed side by side into request.video (run/video.hpp).
+inline int gallery(const run::EvaluateRequest& request) {
+  const fs::path out = request.out;
+  Config cfg = read_run_folder(out, "gallery");
+  g_doing = "building the task of the run";
+  return run::with_task(cfg.task, cfg.episode_length, [&](auto env, const std::vector<std::string>&) -> int {
+    using Env = decltype(env);
+#ifdef MIQD_HAS_RENDER
+    if constexpr (std::is_same_v<Env, miqd::env::mujoco::MaMuJoCo>) {
+      std::vector<run::Elite> elites;
+      const auto shape = run::parse_archive(cfg.archive, env.feature_size());
+      with_run_algorithm(cfg, env, shape, [&](auto& algo, const std::vector<int>&) {
+        const auto loaded = load_checkpoint(algo, cfg, out, "gallery");
+        const auto box = miqd::env::descriptor_box(env);
+        for (const std::size_t c : run::spread_cells(algo.archive(), request.cells, box.lower, box.upper))
+          elites.push_back(run::copy_elite(algo, c, loaded.origins));
+        return 0;
+      });
+      g_doing = "filming the gallery";
+      run::film_gallery(env, elites, request);
+      return 0;
+    }
+    throw UsageError("gallery: films MaMuJoCo tasks; the run's task " + cfg.task + " has no picture");
+#else
+    (void)sizeof(Env);
+    throw UsageError("gallery: this miqd-run was built without the renderer (miqd::render needs Debian's libegl-dev "
+                     "and libosmesa6-dev when it is configured)");
+#endif
+  });
+}
+
 /// The program on one process, or on rank 0 of miqd-run-mpi.
 int run_main(int argc, char** argv) {
   try {
@@ -472,6 +512,7 @@ int run_main(int argc, char** argv) {
       case run::CommandLine::Command::done: return 0;
       case run::CommandLine::Command::list: run::print_list(stdout); return 0;
       case run::CommandLine::Command::evaluate: return evaluate(cl.evaluate);
+      case run::CommandLine::Command::gallery: return gallery(cl.gallery);
       case run::CommandLine::Command::train: break;
     }
     return train(cl.config, cl.out_given, cl.force, argv[0]);

@@ -9,7 +9,8 @@
 #             its errors name what is wrong
 #   video     evaluate --video films the replay of a MaMuJoCo elite: its return is still the
 #             archive's fitness, the MP4 and the GIF hold one frame per --every steps at the
-#             size and rate asked (ffprobe); the video flags' errors
+#             size and rate asked (ffprobe); gallery tiles spread elites, the best first; the
+#             video flags' errors
 # usage: miqd_run_cli.sh GROUP MIQD_RUN WORK_DIR
 set -uo pipefail
 group=$1 work=$3
@@ -228,8 +229,25 @@ video)
   expect "odd size" 2 "an MP4 needs an even width and height" -- evaluate --out "$work/v" --video "$work/x.mp4" --size 95x64
   expect "bad size" 2 "--size must be WxH" -- evaluate --out "$work/v" --video "$work/x.mp4" --size 96
   expect "bad fps" 2 "--fps must be a number" -- evaluate --out "$work/v" --video "$work/x.mp4" --fps 0
+  # gallery: the fittest elite first, then the spread ones, tiled 2 x 2; every replay gave
+  # back its archive fitness (gallery checks it), no tile is left behind.
+  "$run" gallery --out "$work/v" --cells 4 --video "$work/gallery.mp4" --size 96x64 \
+    >/dev/null 2>"$work/gallery.err" || fail "gallery: $(cat "$work/gallery.err")"
+  best_cell=$(sed -n '$p' "$work/summary.csv" | cut -d, -f1)
+  grep -q "gallery 1/4: cell $best_cell " "$work/gallery.err" || fail "the gallery does not start with the best cell $best_cell"
+  [[ $(grep -c "gallery [0-9]/4: cell" "$work/gallery.err") == 4 ]] || fail "not 4 elites: $(cat "$work/gallery.err")"
+  [[ $(grep "gallery [0-9]/4: cell" "$work/gallery.err" | awk '{print $5}' | sort -u | wc -l) == 4 ]] ||
+    fail "the gallery repeats a cell"
+  [[ $(probe "$work/gallery.mp4") == "h264,192,128,20/1,31" ]] || fail "the gallery: $(probe "$work/gallery.mp4")"
+  "$run" gallery --out "$work/v" --cells 3 --gif "$work/gallery" --size 64x48 --every 3 >/dev/null 2>&1 ||
+    fail "gallery --gif failed"
+  [[ $(probe "$work/gallery.gif") == "gif,128,96,20/3,11" ]] || fail "the gallery GIF: $(probe "$work/gallery.gif")"
+  ls "$work"/*.part.* "$work"/*tile* >/dev/null 2>&1 && fail "a temporary video file was left behind"
+  expect "gallery without video" 2 "--video FILE (or --gif FILE) is required" -- gallery --out "$work/v"
+  expect "gallery cells" 2 "--cells: expected an integer >= 1" -- gallery --out "$work/v" --cells 0 --video "$work/g.mp4"
   "$run" "${common[@]}" --iterations 1 --out "$work/c" >/dev/null 2>&1 || fail "coop-point run failed"
   expect "no picture" 2 "films MaMuJoCo tasks" -- evaluate --out "$work/c" --video "$work/c.mp4"
+  expect "no gallery" 2 "films MaMuJoCo tasks" -- gallery --out "$work/c" --video "$work/c.mp4"
   [[ -e $work/x.mp4 || -e $work/c.mp4 ]] && fail "a refused video left a file"
   ;;
 

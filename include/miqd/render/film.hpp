@@ -54,14 +54,16 @@ class Filmed {
    * @param steps_per_frame film every this many steps (>= 1; the reset state is frame 0).
    * @param on_frame receives each picture.
    * @param caption label/value lines drawn above the running numbers, e.g. {{"cell", "417"}}.
+   * @param running whether to draw the running step, return and descriptor under them.
    */
   Filmed(env::mujoco::MaMuJoCo& env, Renderer& renderer, std::size_t steps_per_frame, OnFrame on_frame,
-         std::vector<std::pair<std::string, std::string>> caption = {})
+         std::vector<std::pair<std::string, std::string>> caption = {}, bool running = true)
       : env_(&env),
         renderer_(&renderer),
         every_(steps_per_frame),
         on_frame_(std::move(on_frame)),
-        caption_(std::move(caption)) {
+        caption_(std::move(caption)),
+        running_(running) {
     if (every_ == 0) throw ConfigError("render: steps_per_frame must be at least 1");
     frame_.resize(renderer.frame_bytes());
   }
@@ -115,8 +117,17 @@ class Filmed {
     }
     std::string left, right;
     for (const auto& [label, value] : caption_) {
-      left += label + "\n";
-      right += value + "\n";
+      left += (left.empty() ? "" : "\n") + label;
+      right += (right.empty() ? "" : "\n") + value;
+    }
+    if (!running_) {
+      renderer_->render(env_->data(), frame_, left, right);
+      on_frame_(frame_, info_);
+      return;
+    }
+    if (!left.empty()) {
+      left += "\n";
+      right += "\n";
     }
     char text[64];
     std::snprintf(text, sizeof text, "%zu / %zu", info_.step, env_->max_episode_steps());
@@ -141,6 +152,7 @@ class Filmed {
   std::size_t every_;
   OnFrame on_frame_;
   std::vector<std::pair<std::string, std::string>> caption_;
+  bool running_ = true;
   FrameInfo info_;
   std::vector<double> sums_;
   std::vector<unsigned char> frame_;

@@ -39,6 +39,8 @@ struct RenderOptions {
   /// robots, 135 for Ant and Humanoid).
   double azimuth = std::nan("");
   bool grid = true;  ///< draw a 1 m floor grid around the robot (motion is invisible on a plain floor)
+  /// Size of the overlay text in percent of MuJoCo's normal font (50 to 300, in steps of 50).
+  int font_scale = 150;
 };
 
 /**
@@ -68,6 +70,9 @@ class Renderer {
    */
   explicit Renderer(const env::mujoco::MaMuJoCo& env, const RenderOptions& options = {})
       : options_(options), gl_(std::make_unique<HeadlessGl>()) {
+    if (options_.font_scale < 50 || options_.font_scale > 300 || options_.font_scale % 50 != 0) {
+      throw ConfigError("render: font_scale must be 50, 100, ..., 300, got " + std::to_string(options_.font_scale));
+    }
     if (options_.width < 16 || options_.height < 16) {
       throw ConfigError("render: frames must be at least 16 x 16 pixels, got " + std::to_string(options_.width) +
                         " x " + std::to_string(options_.height));
@@ -80,7 +85,7 @@ class Renderer {
     mjv_defaultCamera(&camera_);
     mjr_defaultContext(&context_);
     mjv_makeScene(model_.get(), &scene_, model_->ngeom + kGridLines + 200);
-    mjr_makeContext(model_.get(), &context_, mjFONTSCALE_150);
+    mjr_makeContext(model_.get(), &context_, options_.font_scale);
     mjr_setBuffer(mjFB_OFFSCREEN, &context_);
     if (context_.offWidth < options_.width || context_.offHeight < options_.height) {
       throw Error("render: the offscreen buffer is " + std::to_string(context_.offWidth) + " x " +
