@@ -27,6 +27,9 @@ packages=(
   libegl-mesa0       # miqd::render: Mesa's EGL, which renders in software where there is no GPU
   libgl1-mesa-dri    # miqd::render: Mesa's drivers (llvmpipe) behind it
   ffmpeg             # miqd-run evaluate --video: encoding; ffprobe in the video tests
+  chromium           # scripts/miqd_report.py's browser test (headless)
+  chromium-driver    # ... driven through WebDriver
+  python3-selenium   # ... by Selenium
   clang              # fuzz targets (libFuzzer) and the ThreadSanitizer build
   libclang-rt-14-dev # clang's sanitizer and libFuzzer runtimes (-fsanitize=fuzzer,address)
 )

@@ -261,3 +261,11 @@ if(MIQD_BUILD_EXAMPLES)
       ${CMAKE_CURRENT_BINARY_DIR}/miqd_study)
   set_tests_properties(miqd_study PROPERTIES SKIP_RETURN_CODE 77)
 endif()
+# scripts/miqd_report.py in headless Chromium (Selenium): one element per elite, hover,
+# click-to-play, a screenshot that is not blank (skipped, exit 77, without the browser).
+if(MIQD_HAS_RENDER AND MIQD_BUILD_EXAMPLES AND NOT MIQD_SANITIZE AND NOT MIQD_SANITIZE_THREAD)
+  add_test(NAME report_browser
+    COMMAND ${MIQD_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/report/check_report.py
+      $<TARGET_FILE:miqd-run> ${CMAKE_CURRENT_BINARY_DIR}/report_browser)
+  set_tests_properties(report_browser PROPERTIES SKIP_RETURN_CODE 77)
+endif()
