@@ -323,6 +323,20 @@ int drive(Algo& algo, const Config& cfg, const std::vector<int>& /*picture_bins*
               algo.iteration(), algo.evaluations(), m.qd_score, m.coverage, m.max_fitness);
   std::printf("wrote %s/{config.json,metrics.csv,checkpoint.bin,archive/%s}\n", out.c_str(),
               pictures ? ",archive.png,curves.png" : "");
+#ifdef MIQD_HAS_RENDER
+  if (cfg.task != run::kCheapTask) {
+    // How to watch what the archive holds (docs/pages/rendering.md), with the program and
+    // the folder quoted as in the resume command ("PROGRAM --out OUT --resume").
+    const std::string base = resume_with.substr(0, resume_with.rfind(" --resume"));
+    const std::size_t cut = base.find(" --out ");
+    const std::string program = base.substr(0, cut), folder = base.substr(cut + 7);
+    const std::string report = (fs::path(MIQD_PLOT_SCRIPT).parent_path() / "miqd_report.py").string();
+    std::printf("watch it: %s evaluate --out %s --best --video best.mp4\n"
+                "          %s gallery --out %s --video gallery.mp4\n"
+                "          %s %s --out report/\n",
+                program.c_str(), folder.c_str(), program.c_str(), folder.c_str(), report.c_str(), folder.c_str());
+  }
+#endif
   return 0;
 }
 
