@@ -135,6 +135,29 @@ TEST_CASE("Renderer: frames change as the robot moves and are the same for the s
   CHECK(other.render(env.data()) == later);
 }
 
+TEST_CASE("Renderer: two renderers taking turns on one thread each draw their own task") {
+  // Different sizes and fonts, so that one's GL objects cannot stand in for the other's.
+  auto cheetah = task("halfcheetah-2x3");
+  auto ant = task("ant-2x4");
+  const miqd::render::RenderOptions big{.width = 96, .height = 64, .font_scale = 200};
+  const miqd::render::RenderOptions small{.width = 64, .height = 48, .font_scale = 50};
+  std::vector<unsigned char> alone_cheetah, alone_ant;
+  {
+    Renderer r(cheetah, big);
+    alone_cheetah = r.render(cheetah.data(), "cheetah", "1");
+  }
+  {
+    Renderer r(ant, small);
+    alone_ant = r.render(ant.data(), "ant", "2");
+  }
+  Renderer a(cheetah, big);
+  Renderer b(ant, small);  // made last: its context is current
+  for (int turn = 0; turn < 2; ++turn) {
+    CHECK(a.render(cheetah.data(), "cheetah", "1") == alone_cheetah);
+    CHECK(b.render(ant.data(), "ant", "2") == alone_ant);
+  }
+}
+
 TEST_CASE("Filmed: an episode filmed is the episode unfilmed, one frame per steps_per_frame steps") {
   auto plain = task("halfcheetah-2x3", 30);
   auto filmed_env = task("halfcheetah-2x3", 30);

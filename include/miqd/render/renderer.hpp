@@ -57,7 +57,8 @@ struct RenderOptions {
  * the state alone. A frame is width x height x 3 bytes, the top row first.
  * render() reads the given state and changes nothing of it: rendering does not touch the
  * simulation (an episode's return is the same with and without pictures). The Renderer owns
- * its context, current on the thread that built it; use it from that thread.
+ * its context and makes it current for each frame, so several renderers can take turns on
+ * one thread; use each from one thread at a time.
  */
 class Renderer {
  public:
@@ -108,6 +109,10 @@ class Renderer {
   Renderer& operator=(const Renderer&) = delete;
 
   ~Renderer() {
+    try {
+      gl_->make_current();  // MuJoCo frees its GL objects in the current context
+    } catch (...) {
+    }
     mjr_freeContext(&context_);
     mjv_freeScene(&scene_);
   }
@@ -132,6 +137,8 @@ class Renderer {
   void render(const mjData& state, std::span<unsigned char> rgb, const std::string& left = {},
               const std::string& right = {}) {
     miqd::detail::check_size("render: frame buffer", rgb.size(), pixels_.size());
+    // Another renderer made on this thread made its own context current: take this one back.
+    gl_->make_current();
     const mjModel* m = model_.get();
     mjData* d = data_.get();
     // The state's positions, recomputed on the renderer's own data: the simulation's data
